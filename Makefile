@@ -1,0 +1,39 @@
+# linkcal: the two set-up commands are `make book` and `make test`; both create .venv.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+export MPLBACKEND := Agg
+export PYDEVD_DISABLE_FILE_VALIDATION := 1
+
+.PHONY: all install book test golden bench clean
+
+all: test
+
+install: $(STAMP)
+
+# Pinned install: ranges in pyproject.toml, exact versions in requirements/constraints.txt.
+$(STAMP): pyproject.toml requirements/constraints.txt
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check \
+		-c requirements/constraints.txt -e '.[dev]'
+	$(BIN)/python -m ipykernel install --sys-prefix --name python3 --display-name "Python 3" > /dev/null
+	touch $@
+
+# The HTML book in _build/html, every chapter executed (warnings and cell errors fail the build).
+book: $(STAMP)
+	$(BIN)/jupyter-book build . --warningiserror --nitpick --keep-going --all
+
+# Unit and property tests, golden-notebook drift checks, and nbval on tests/golden.
+test: $(STAMP)
+	$(BIN)/python -m pytest --nbval-lax --nbval-sanitize-with tests/nbval_sanitize.cfg tests
+
+# Re-execute the golden notebooks from the chapters with the small CI parameters.
+golden: $(STAMP)
+	$(BIN)/python -m linkcal.notebooks golden
+
+bench: $(STAMP)
+	$(BIN)/linkcal bench
+
+clean:
+	rm -rf _build .pytest_cache .hypothesis

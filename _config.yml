@@ -1,0 +1,57 @@
+# Jupyter Book 1.x configuration (jupyter-book>=1.0.4.post1,<2: 2.x ignores this file).
+title: "linkcal: calibrating the constraining linkage of a wire-actuated parallel manipulator"
+author: The linkcal developers
+copyright: "2026"
+only_build_toc_files: true
+# Hidden and non-book folders stay out of the document search.
+exclude_patterns:
+  - .venv
+  - .venv/**
+  - _build
+  - tests
+  - tests/**
+  - linkcal
+  - data
+  - runs
+  - "**/.*"
+  - "**.ipynb_checkpoints"
+  - README.md
+
+execute:
+  # The cache cannot see changes to linkcal/ or data/, so every build re-executes every chapter.
+  execute_notebooks: force
+  timeout: 1200
+  allow_errors: false
+  stderr_output: remove-warn
+
+parse:
+  myst_enable_extensions:
+    - amsmath
+    - colon_fence
+    - dollarmath
+    - deflist
+
+bibtex_bibfiles:
+  - book/references.bib
+
+html:
+  use_repository_button: false
+  home_page_in_navbar: true
+
+latex:
+  latex_documents:
+    targetname: linkcal.tex
+
+sphinx:
+  config:
+    bibtex_reference_style: author_year
+    bibtex_default_style: plain
+    numfig: true
+    numfig_secnum_depth: 1
+    math_numfig: true
+    math_eqref_format: "({number})"
+    nb_execution_raise_on_error: true
+    nb_render_markdown_format: myst
+    nb_merge_streams: true
+    suppress_warnings: ["mystnb.unknown_mime_type"]
+    html_show_sourcelink: false

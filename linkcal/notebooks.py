@@ -1,0 +1,169 @@
+"""Chapters as notebooks: read parameters cells, convert with jupytext, run with papermill.
+
+The book's chapters are MyST-markdown notebooks (``book/*.md``). Golden
+notebooks for nbval (``tests/golden``) are these chapters executed by
+papermill with the small parameters of ``tests/golden/parameters.yaml``.
+"""
+
+from __future__ import annotations
+
+import ast
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+from .errors import InputError
+
+__all__ = ["ROOT", "BOOK_DIR", "GOLDEN_DIR", "ChapterParameter", "chapter_files", "read_chapter",
+           "chapter_parameters", "check_parameter_values", "code_cells", "execute_chapter", "main"]
+
+ROOT = Path(__file__).resolve().parent.parent
+BOOK_DIR = ROOT / "book"
+GOLDEN_DIR = ROOT / "tests" / "golden"
+INJECTED_TAG = "injected-parameters"
+
+
+@dataclass(frozen=True)
+class ChapterParameter:
+    """One typed default of a chapter's ``parameters`` cell."""
+
+    name: str
+    type: str
+    default: object
+    comment: str
+
+
+def chapter_files() -> list[Path]:
+    """The book's notebook chapters (MyST markdown with a jupytext header)."""
+    return sorted(p for p in BOOK_DIR.glob("*.md") if "jupytext:" in p.read_text(encoding="utf-8")[:400])
+
+
+def read_chapter(path):
+    """A chapter as an ``nbformat`` notebook (via jupytext)."""
+    import jupytext
+
+    return jupytext.read(Path(path), fmt="md:myst")
+
+
+def code_cells(notebook) -> list:
+    return [cell for cell in notebook.cells if cell.cell_type == "code"]
+
+
+def chapter_parameters(path) -> dict[str, ChapterParameter]:
+    """The typed, commented defaults of a chapter's first code cell.
+
+    Raises :class:`InputError` when that cell is not tagged ``parameters`` or
+    holds anything but ``name: type = literal  # comment`` lines.
+    """
+    path = Path(path)
+    cells = code_cells(read_chapter(path))
+    if not cells or "parameters" not in cells[0].metadata.get("tags", []):
+        raise InputError("the first code cell must be tagged 'parameters'", str(path))
+    source = cells[0].source
+    out = {}
+    for number, line in enumerate(source.splitlines(), start=1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        code, _, comment = line.partition("#")
+        try:
+            node = ast.parse(code.strip()).body[0]
+        except (SyntaxError, IndexError):
+            raise InputError(f"cannot parse parameters line {line!r}", str(path), where="parameters") from None
+        if not (isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name) and node.value is not None):
+            raise InputError(f"parameters line {number} is not 'name: type = value  # comment'",
+                             str(path), where="parameters")
+        if not comment.strip():
+            raise InputError(f"parameter {node.target.id!r} has no comment", str(path), where="parameters")
+        out[node.target.id] = ChapterParameter(node.target.id, ast.unparse(node.annotation),
+                                               ast.literal_eval(node.value), comment.strip())
+    return out
+
+
+_TYPES = {"int": int, "float": (int, float), "str": str, "bool": bool}
+
+
+def check_parameter_values(path, values: dict) -> None:
+    """Raise :class:`InputError` unless ``values`` are known parameters of the right types."""
+    declared = chapter_parameters(path)
+    for name, value in values.items():
+        if name not in declared:
+            raise InputError(f"unknown parameter {name!r}; the chapter declares "
+                             f"{', '.join(declared)}", str(path), where=name)
+        expected = _TYPES.get(declared[name].type)
+        wrong_bool = isinstance(value, bool) and declared[name].type in ("int", "float")
+        if expected is not None and (not isinstance(value, expected) or wrong_bool):
+            raise InputError(f"parameter {name!r} must be {declared[name].type}, got {value!r}",
+                             str(path), where=name)
+
+
+def execute_chapter(chapter, output, parameters: dict | None = None, cwd=None, progress: bool = False):
+    """Convert ``chapter`` with jupytext and execute it with papermill into ``output``."""
+    import nbformat
+    import papermill
+
+    parameters = parameters or {}
+    check_parameter_values(chapter, parameters)
+    notebook = read_chapter(chapter)
+    notebook.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    output = Path(output)
+    output.parent.mkdir(parents=True, exist_ok=True)
+    source = output.with_suffix(".source.ipynb")
+    nbformat.write(notebook, source)
+    try:
+        papermill.execute_notebook(
+            str(source), str(output), parameters=parameters, kernel_name="python3",
+            cwd=str(cwd or Path(chapter).parent), progress_bar=progress, language="python",
+        )
+    finally:
+        source.unlink(missing_ok=True)
+    return output
+
+
+def _strip_volatile_metadata(path: Path) -> None:
+    """Drop papermill timings so that regenerating unchanged goldens changes no bytes."""
+    import nbformat
+
+    notebook = nbformat.read(path, as_version=4)
+    for cell in notebook.cells:
+        cell.metadata.pop("papermill", None)
+        cell.metadata.pop("execution", None)
+    notebook.metadata.pop("papermill", None)
+    nbformat.write(notebook, path)
+
+
+def golden_parameters() -> dict[str, dict]:
+    """Small CI parameters per chapter stem, from ``tests/golden/parameters.yaml``."""
+    path = GOLDEN_DIR / "parameters.yaml"
+    return yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+
+
+def make_golden(stems=None) -> list[Path]:
+    """(Re)generate ``tests/golden/<chapter>.ipynb`` for the chapters with code."""
+    params = golden_parameters()
+    written = []
+    for chapter in chapter_files():
+        if stems and chapter.stem not in stems:
+            continue
+        if len(code_cells(read_chapter(chapter))) < 2:
+            continue  # a parameters cell alone has nothing to validate
+        out = GOLDEN_DIR / f"{chapter.stem}.ipynb"
+        execute_chapter(chapter, out, params.get(chapter.stem, {}))
+        _strip_volatile_metadata(out)
+        written.append(out)
+        print(f"wrote {out.relative_to(ROOT)}")
+    return written
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if not argv or argv[0] != "golden":
+        print("usage: python -m linkcal.notebooks golden [CHAPTER_STEM ...]", file=sys.stderr)
+        return 2
+    make_golden(argv[1:])
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,31 @@
+"""Shared fixtures: the thesis's four models and seeded random configurations."""
+
+import matplotlib
+import numpy as np
+import pytest
+
+matplotlib.use("Agg")
+
+from linkcal.data import MODELS, load_model  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def models():
+    return {n: load_model(n) for n in MODELS}
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(20261212)
+
+
+def random_joints(rng, n):
+    """Configurations inside the ranges the book draws (J1, J2 ±40°, J4, J5 ±60°)."""
+    limits = np.radians([40.0, 40.0, 60.0, 60.0])
+    return rng.uniform(-limits, limits, size=(n, 4))
+
+
+def perturbed_parameters(chain, rng, fraction=0.5):
+    """A parameter vector moved off nominal by up to ``fraction`` of each bound."""
+    p = chain.parameters
+    return p.nominal + rng.uniform(-fraction, fraction, len(p)) * p.bound

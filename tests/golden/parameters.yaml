@@ -1,0 +1,5 @@
+# Small CI parameters per chapter for the golden notebooks (make golden); names and types are
+# checked against each chapter's parameters cell.
+03_modelling:
+  n_configurations: 2
+  n_sweep: 41

@@ -1,0 +1,77 @@
+"""The command line: JSON pose output, readable errors with exit code 2, --help everywhere."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from linkcal.cli import build_parser, main
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "linkcal.cli", *args], capture_output=True, text=True)
+
+
+def test_pose_json_is_the_nominal_zero_pose(models, capsys):
+    assert main(["pose", "--model", "1", "--joints", "0,0,0,0", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    expected = models[1].forward(np.zeros(4))[0]
+    np.testing.assert_allclose(out["matrix"], expected, atol=1e-15)
+    np.testing.assert_allclose(out["position_mm"], expected[:3, 3] * 1e3, atol=1e-9)
+    # the world-to-base Euler angles come back at the zero configuration (thesis Table 7.2)
+    np.testing.assert_allclose(out["euler_zyx_deg"], [-0.34, 0.0, -82.69], atol=1e-9)
+
+
+def test_degrees_flag(capsys):
+    main(["pose", "--model", "3", "--joints", "10,-20,30,5", "--degrees", "--json"])
+    in_degrees = json.loads(capsys.readouterr().out)
+    radians = ",".join(str(v) for v in np.radians([10, -20, 30, 5]))
+    main(["pose", "--model", "3", "--joints", radians, "--json"])
+    np.testing.assert_allclose(json.loads(capsys.readouterr().out)["matrix"], in_degrees["matrix"], atol=1e-14)
+
+
+def test_chain_file_option(tmp_path, capsys):
+    from linkcal.data import model_path
+
+    assert main(["pose", "--chain", str(model_path(2)), "--joints", "0.1,0.2,0.3,0.4"]) == 0
+    assert "position:" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("args,fragment", [
+    (["pose", "--model", "1", "--joints", "0,0,x,0"], "'x' is not a number"),
+    (["pose", "--model", "1", "--joints", "0,0,0"], "expected 4 comma-separated values"),
+    (["pose", "--chain", "/nonexistent/chain.yaml", "--joints", "0,0"], "cannot read chain file"),
+])
+def test_bad_input_exits_2_with_one_line(args, fragment):
+    result = run(*args)
+    assert result.returncode == 2
+    assert fragment in result.stderr
+    assert "Traceback" not in result.stderr
+    assert result.stderr.count("\n") == 1
+
+
+def test_malformed_chain_file_names_line(tmp_path):
+    path = tmp_path / "broken.yaml"
+    path.write_text("name: x\njoints: [q1]\nlinks:\n  - {theta: {joint: q1}, a: L1}\nparameters: {}\n")
+    result = run("pose", "--chain", str(path), "--joints", "0")
+    assert result.returncode == 2
+    assert f"{path}:4:" in result.stderr and "L1" in result.stderr
+
+
+def test_help_for_every_subcommand():
+    parser = build_parser()
+    subcommands = parser._subparsers._group_actions[0].choices
+    assert "pose" in subcommands
+    for name in subcommands:
+        result = run(name, "--help")
+        assert result.returncode == 0 and "usage:" in result.stdout
+    assert run("--help").returncode == 0
+
+
+def test_bench_json_records(capsys):
+    assert main(["bench", "--poses", "5", "--json"]) == 0
+    records = json.loads(capsys.readouterr().out)
+    assert records and all({"name", "seconds", "baseline_seconds", "thesis_seconds"} <= set(r) for r in records)
+    assert all(r["seconds"] > 0 for r in records)
