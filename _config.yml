@@ -13,6 +13,8 @@ exclude_patterns:
   - linkcal
   - data
   - runs
+  - ".*"
+  - ".*/**"
   - "**/.*"
   - "**.ipynb_checkpoints"
   - README.md
