@@ -32,7 +32,7 @@ golden: $(STAMP)
 	$(BIN)/python -m linkcal.notebooks golden
 
 bench: $(STAMP)
-	$(BIN)/linkcal bench
+	$(BIN)/linkcal bench --symbolic
 
 clean:
 	rm -rf _build .pytest_cache .hypothesis

@@ -111,6 +111,7 @@ class Chain:
     title: str = ""
     markers: dict[str, np.ndarray] = field(default_factory=dict)
     source: str = ""
+    joint_limits: dict[str, tuple[float, float]] = field(default_factory=dict)
 
     # ------------------------------------------------------------------ helpers
     @property
@@ -144,9 +145,35 @@ class Chain:
             raise ValueError("joint values must be finite")
         return q
 
+    def joint_kind(self, joint: str) -> str:
+        """``"revolute"`` if the joint drives a θ entry, ``"prismatic"`` if a d entry."""
+        for row in self.links:
+            if row.theta.kind == "joint" and row.theta.name == joint:
+                return "revolute"
+            if row.d.kind == "joint" and row.d.name == joint:
+                return "prismatic"
+        raise KeyError(f"no row uses joint {joint!r}")
+
+    def limits(self) -> np.ndarray:
+        """``(n_joints, 2)`` lower and upper joint limits (SI).
+
+        From the file's ``joint_limits``; otherwise ±90° for revolute and
+        0 to 0.3 m for prismatic joints (a documented default for sampling).
+        """
+        default = {"revolute": (-np.pi / 2, np.pi / 2), "prismatic": (0.0, 0.3)}
+        return np.array([self.joint_limits.get(j, default[self.joint_kind(j)]) for j in self.joints])
+
+    def random_configurations(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """``n`` configurations drawn uniformly within :meth:`limits`."""
+        limits = self.limits()
+        return rng.uniform(limits[:, 0], limits[:, 1], size=(n, self.n_joints))
+
     # ---------------------------------------------------------------- evaluation
-    def _evaluator(self, q: np.ndarray, p: np.ndarray):
-        """A function mapping a Term to its value, broadcast over configurations."""
+    def term_evaluator(self, q: np.ndarray, p: np.ndarray):
+        """A function mapping a :class:`Term` to its value for configurations ``q``.
+
+        ``q`` must already be checked (``(N, n_joints)``); values broadcast over N.
+        """
         joint_index = {name: i for i, name in enumerate(self.joints)}
         param_index = {name: i for i, name in enumerate(self.parameters.names)}
         closure_values: dict[str, np.ndarray] = {}
@@ -180,11 +207,27 @@ class Chain:
             lengths["follower"], closure.ground_angle, closure.branch,
         )
 
+    def elementary_factors(self) -> list[tuple[str, Term]]:
+        """The chain as a product of elementary motions, left to right.
+
+        Each item is ``(motion, term)`` with motion one of ``tx ty tz rx ry rz``:
+        the world-to-base transform, then Rot(z, θ) Trans(z, d) Trans(x, a)
+        Rot(x, α) Rot(y, β) for each row (thesis eq. 3.10), then the tool.
+        """
+        def pose6(terms):
+            return [("tx", terms["x"]), ("ty", terms["y"]), ("tz", terms["z"]),
+                    ("rz", terms["rz"]), ("ry", terms["ry"]), ("rx", terms["rx"])]
+
+        factors = pose6(self.world_to_base)
+        for row in self.links:
+            factors += [("rz", row.theta), ("tz", row.d), ("tx", row.a), ("rx", row.alpha), ("ry", row.beta)]
+        return factors + pose6(self.tool)
+
     def link_values(self, q, p=None) -> np.ndarray:
         """The (θ, d, a, α, β) of every row: ``(N, n_rows, 5)`` in SI units."""
         q = self.check_joints(q)
         p = self.parameters.nominal if p is None else np.asarray(p, dtype=float)
-        value = self._evaluator(q, p)
+        value = self.term_evaluator(q, p)
         n = q.shape[0]
         return np.stack(
             [np.stack([np.broadcast_to(value(t), (n,)) for t in row.terms().values()], -1)
@@ -199,7 +242,7 @@ class Chain:
         """
         q = self.check_joints(q)
         p = self.parameters.nominal if p is None else np.asarray(p, dtype=float)
-        value = self._evaluator(q, p)
+        value = self.term_evaluator(q, p)
         n = q.shape[0]
 
         def pose6(terms: dict[str, Term]) -> np.ndarray:

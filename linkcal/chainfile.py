@@ -41,7 +41,7 @@ _LINK_KINDS = {"theta": ANGLE, "d": LENGTH, "a": LENGTH, "alpha": ANGLE, "beta":
 _POSE6_KINDS = {"x": LENGTH, "y": LENGTH, "z": LENGTH, "rz": ANGLE, "ry": ANGLE, "rx": ANGLE}
 _FOURBAR_LENGTHS = ("ground", "crank", "coupler", "follower")
 _TOP_KEYS = {"name", "title", "description", "units", "bounds", "joints", "world_to_base", "links",
-             "tool", "closures", "parameters", "markers", "notes"}
+             "tool", "closures", "parameters", "markers", "notes", "joint_limits"}
 
 
 # ----------------------------------------------------------------- YAML with marks
@@ -228,10 +228,11 @@ class _Reader:
                                  self.mark_of(doc, "joints"), "joints")
         parameters = self.parameters(doc["parameters"], self.mark_of(doc, "parameters"), default_bounds)
         markers = self.markers(doc.get("markers"), self.mark_of(doc, "markers"))
+        limits = self.joint_limits(doc.get("joint_limits"), self.mark_of(doc, "joint_limits"), joints, links)
         return Chain(
             name=str(doc["name"]), joints=tuple(joints), parameters=parameters, world_to_base=world,
             links=links, tool=tool, closures=closures, title=str(doc.get("title", "")),
-            markers=markers, source=self.source,
+            markers=markers, source=self.source, joint_limits=limits,
         )
 
     def link(self, row, i, links_doc, joints, closures) -> LinkRow:
@@ -328,6 +329,25 @@ class _Reader:
             sources.append(str(spec.get("source", "")))
         return ParameterSet(tuple(names), tuple(kinds), np.array(nominal), np.array(bound),
                             np.array(held, dtype=bool), tuple(sources))
+
+    def joint_limits(self, doc, mark, joints, links) -> dict[str, tuple[float, float]]:
+        if doc is None:
+            return {}
+        doc = self.mapping(doc, "joint_limits", mark)
+        revolute = {r.theta.name for r in links if r.theta.kind == "joint"}
+        out = {}
+        for name, bounds in doc.items():
+            where, jmark = f"joint_limits.{name}", self.mark_of(doc, name)
+            if name not in joints:
+                raise self.error(f"unknown joint {name!r}", jmark, where)
+            if not isinstance(bounds, list) or len(bounds) != 2:
+                raise self.error("joint limits are [lower, upper]", jmark, where)
+            kind = ANGLE if name in revolute else LENGTH
+            lower, upper = (self.constant(v, kind, where, jmark) for v in bounds)
+            if not lower < upper:
+                raise self.error("the lower joint limit must be below the upper one", jmark, where)
+            out[str(name)] = (lower, upper)
+        return out
 
     def markers(self, doc, mark) -> dict[str, np.ndarray]:
         if doc is None:

@@ -80,18 +80,45 @@ def _command_pose(args) -> int:
     return 0
 
 
+def _command_rank(args) -> int:
+    from .identifiability import identifiability_report
+
+    chain = _chain_from_args(args)
+    if args.poses < 1:
+        raise InputError("--poses must be at least 1", "--poses")
+    report = identifiability_report(chain, method=args.method, n_poses=args.poses, seed=args.seed,
+                                    length_scale=args.length_scale, rtol=args.rtol, step=args.step)
+    if args.json:
+        print(json.dumps(report.as_dict()))
+        return 0
+    tolerance = "numpy default" if args.rtol is None else f"{args.rtol:g} × σmax"
+    print(f"{chain.name}: identifiability from {report.n_poses} random poses, method {report.method}")
+    print(f"parameters {report.n_parameters}, rank of J {report.rank_J} (tolerance {tolerance}), "
+          f"rank of JᵀJ {report.rank_JtJ} (numpy default tolerance)")
+    for group in report.dependent_groups:
+        print("dependent group: " + ", ".join(group))
+    print("hold constant (minimal, leaves full rank): " + (", ".join(report.held_constant) or "none"))
+    if report.model_held:
+        verdict = "full rank and minimal" if report.model_held_full_rank and report.model_held_minimal else (
+            "NOT full rank" if not report.model_held_full_rank else "full rank but not minimal")
+        print(f"the model file holds {', '.join(report.model_held)}: {verdict}")
+    s = np.array(report.singular_values)
+    print("smallest singular values / σmax: " + ", ".join(f"{v:.2e}" for v in s[-6:] / s[0]))
+    return 0
+
+
 def _command_bench(args) -> int:
     from .bench import run_benchmarks
 
-    records = run_benchmarks(n_poses=args.poses, seed=args.seed)
+    records = run_benchmarks(n_poses=args.poses, seed=args.seed, symbolic=args.symbolic)
     if args.json:
         print(json.dumps([r.as_dict() for r in records], indent=1))
         return 0
-    print(f"{'benchmark':<48} {'seconds':>11} {'baseline s':>11} {'speed-up':>9}")
+    print(f"{'benchmark':<72} {'seconds':>11} {'baseline s':>11} {'speed-up':>9}")
     for r in records:
         ratio = f"{r.baseline_seconds / r.seconds:8.0f}x" if r.baseline_seconds else ""
         baseline = f"{r.baseline_seconds:11.6f}" if r.baseline_seconds else ""
-        print(f"{r.name:<48} {r.seconds:11.6f} {baseline:>11} {ratio:>9}")
+        print(f"{r.name:<72} {r.seconds:11.6f} {baseline:>11} {ratio:>9}")
     return 0
 
 
@@ -118,6 +145,28 @@ def build_parser() -> argparse.ArgumentParser:
                       help='print one JSON object with "matrix" (4x4, m), "position_mm", "euler_zyx_deg"')
     pose.set_defaults(handler=_command_pose)
 
+    rank = sub.add_parser(
+        "rank", help="identifiability: rank of the identification Jacobian, dependent parameters",
+        description="Form the augmented identification Jacobian at the nominal parameters from random "
+                    "configurations within the chain's joint limits (thesis chapter 4) and report its "
+                    "rank, the dependent parameter groups and a minimal set to hold constant.",
+    )
+    _add_chain_arguments(rank)
+    rank.add_argument("--method", choices=("euler", "points", "numeric", "exact"), default="exact",
+                      help="euler/points: thesis methods 1 and 2 (sympy); numeric: method 3 (forward-"
+                           "difference differential transformation); exact: analytic (default)")
+    rank.add_argument("--poses", type=int, default=120, help="number of random poses (default 120)")
+    rank.add_argument("--seed", type=int, default=0, help="seed of the random poses (default 0)")
+    rank.add_argument("--length-scale", type=float, default=1.0,
+                      help="length unit as a multiple of 1/metre: 1 = metres (default), 1000 = millimetres")
+    rank.add_argument("--rtol", type=float, default=1e-9,
+                      help="relative singular-value tolerance for the rank of J (default 1e-9)")
+    rank.add_argument("--step", type=float, default=1e-6, help="finite-difference step of --method numeric")
+    rank.add_argument("--json", action="store_true",
+                      help='one JSON object with "n_parameters", "rank_J", "rank_JtJ", "dependent_groups", '
+                           '"held_constant", "singular_values" and more')
+    rank.set_defaults(handler=_command_rank)
+
     bench = sub.add_parser(
         "bench", help="time the library's kernels beside naive baselines",
         description="Time the library's kernels (best of several repeats) beside a naive in-run "
@@ -125,6 +174,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     bench.add_argument("--poses", type=int, default=120, help="poses per benchmark (default 120)")
     bench.add_argument("--seed", type=int, default=0, help="seed of the random configurations")
+    bench.add_argument("--symbolic", action="store_true",
+                       help="also time the sympy Jacobians of thesis methods 1 and 2 (about a minute)")
     bench.add_argument("--json", action="store_true",
                        help='one JSON list of records with "name", "seconds", "baseline_seconds", '
                             '"thesis_seconds"')

@@ -18,7 +18,8 @@ import numpy as np
 
 from .errors import FourBarAssemblyError
 
-__all__ = ["BRANCHES", "parallelogram_angle", "fourbar_points", "fourbar_angle", "check_fourbar"]
+__all__ = ["BRANCHES", "parallelogram_angle", "fourbar_points", "fourbar_angle", "fourbar_angle_partials",
+           "check_fourbar"]
 
 #: ``open``: the quadrilateral O2-A-B-O4 does not cross itself (contains the
 #: parallelogram); ``crossed``: the other circle intersection (anti-parallelogram).
@@ -84,6 +85,45 @@ def fourbar_angle(crank_angle, ground, crank, coupler, follower, ground_angle=np
     psi = np.arctan2(b[..., 1] - a[..., 1], b[..., 0] - a[..., 0])
     theta = _wrap(psi - ground_angle) - np.atleast_1d(phi)
     return theta.reshape(phi.shape)
+
+
+def fourbar_angle_partials(crank_angle, ground, crank, coupler, follower, ground_angle=np.pi / 2,
+                           branch: str = "open") -> dict[str, np.ndarray]:
+    """Exact partial derivatives of θ3 (thesis 3.3.2) by implicit differentiation.
+
+    The closure ``g = |A(φ, L2) + L3 e(ψ) − O4(L1)|² − L4² = 0`` fixes the
+    coupler direction ψ, so ``dψ/dx = −(∂g/∂x) / (∂g/∂ψ)`` for every input x;
+    θ3 = ψ − γ − φ adds −1 to the crank-angle partial. Keys: ``crank_angle``,
+    ``ground``, ``crank``, ``coupler``, ``follower``; each has the shape of
+    ``crank_angle``. Raises :class:`FourBarAssemblyError` at a toggle
+    (dead-centre) configuration, where θ3 is not differentiable.
+    """
+    phi = np.atleast_1d(np.asarray(crank_angle, dtype=float))
+    _, a, b, o4 = fourbar_points(phi, ground, crank, coupler, follower, ground_angle, branch)
+    ground, crank, coupler, follower, ground_angle = (np.asarray(v, dtype=float) for v in
+                                                     (ground, crank, coupler, follower, ground_angle))
+    psi = np.arctan2(b[..., 1] - a[..., 1], b[..., 0] - a[..., 0])
+    w = b - o4
+    along_coupler = np.stack([np.cos(psi), np.sin(psi)], -1)
+    across_coupler = np.stack([-np.sin(psi), np.cos(psi)], -1)
+    dg_dpsi = 2.0 * coupler * np.einsum("...i,...i", w, across_coupler)
+    if np.any(np.abs(dg_dpsi) < 1e-12 * np.maximum(coupler * follower, 1e-300)):
+        idx = np.flatnonzero(np.abs(dg_dpsi) < 1e-12 * coupler * follower)
+        raise FourBarAssemblyError(f"four-bar at a toggle configuration (index {idx[0]}): θ3 is not "
+                                   "differentiable there", indices=idx)
+    crank_direction = np.stack([np.cos(phi), np.sin(phi)], -1)
+    crank_normal = np.stack([-np.sin(phi), np.cos(phi)], -1)
+    ground_direction = np.stack(np.broadcast_arrays(np.cos(ground_angle), np.sin(ground_angle)), -1)
+    dg = {
+        "crank_angle": 2.0 * crank * np.einsum("...i,...i", w, crank_normal),
+        "crank": 2.0 * np.einsum("...i,...i", w, crank_direction),
+        "coupler": 2.0 * np.einsum("...i,...i", w, along_coupler),
+        "follower": np.broadcast_to(-2.0 * follower, phi.shape),
+        "ground": -2.0 * np.einsum("...i,...i", w, np.broadcast_to(ground_direction, w.shape)),
+    }
+    out = {key: (-value / dg_dpsi).reshape(np.shape(crank_angle)) for key, value in dg.items()}
+    out["crank_angle"] = out["crank_angle"] - 1.0
+    return out
 
 
 def check_fourbar(ground, crank, coupler, follower, tolerance: float = 1e-12) -> str:

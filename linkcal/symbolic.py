@@ -11,7 +11,8 @@ import sympy as sp
 
 from .chain import LINK_KEYS, POSE6_KEYS, Chain, Closure, Term
 
-__all__ = ["rot_x", "rot_y", "rot_z", "translation", "link_transform", "symbols_of", "forward"]
+__all__ = ["rot_x", "rot_y", "rot_z", "translation", "link_transform", "symbols_of", "closure_parameters",
+           "forward"]
 
 
 def rot_x(t):
@@ -60,15 +61,26 @@ def _fourbar_angle(crank_angle, ground, crank, coupler, follower, ground_angle, 
     return sp.atan2(a_to_b[1], a_to_b[0]) - ground_angle - crank_angle
 
 
-def forward(chain: Chain, substitute: dict | None = None) -> sp.Matrix:
+def closure_parameters(chain: Chain, closure: Closure) -> set[str]:
+    """Parameters that the closure's output angle depends on."""
+    names = set(chain.links[chain.crank_row(closure)].theta.parameters())
+    for term in closure.lengths.values():
+        names.update(term.parameters())
+    return names
+
+
+def forward(chain: Chain, substitute: dict | None = None, opaque_closures=()) -> sp.Matrix:
     """Tool-to-world transform of ``chain`` as a 4x4 sympy matrix.
 
     ``substitute`` maps parameter names to numbers to be used instead of
     their symbols (the thesis's "one symbolic parameter per column").
+    Closures named in ``opaque_closures`` appear as a plain symbol of their
+    name instead of their expression; valid when differentiating with
+    respect to a parameter the closure does not depend on.
     """
     joints, params = symbols_of(chain)
     substitute = substitute or {}
-    closure_cache: dict[str, sp.Expr] = {}
+    closure_cache: dict[str, sp.Expr] = {name: sp.Symbol(name, real=True) for name in opaque_closures}
 
     def value(term: Term):
         if term.kind == "constant":

@@ -75,3 +75,21 @@ def test_bench_json_records(capsys):
     records = json.loads(capsys.readouterr().out)
     assert records and all({"name", "seconds", "baseline_seconds", "thesis_seconds"} <= set(r) for r in records)
     assert all(r["seconds"] > 0 for r in records)
+
+
+def test_rank_json(capsys):
+    assert main(["rank", "--model", "3", "--poses", "40", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert {"n_parameters", "rank_J", "rank_JtJ", "dependent_groups", "held_constant",
+            "singular_values"} <= set(report)
+    assert (report["n_parameters"], report["rank_J"], report["rank_JtJ"]) == (25, 20, 20)
+    assert ["L1", "L3"] in report["dependent_groups"]
+    assert len(report["singular_values"]) == 25
+
+
+def test_rank_of_a_chain_file(capsys):
+    from linkcal.data import DATA_DIR
+
+    path = DATA_DIR / "models" / "textbook" / "puma560.yaml"
+    assert main(["rank", "--chain", str(path), "--poses", "30", "--method", "numeric", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["rank_J"] == 30

@@ -7,6 +7,8 @@ title: "Model 1: parallelogram, misalignment of J1 with J4 not included"
 units: {length: mm, angle: rad}          # units of bare numbers below
 bounds: {length: 10 mm, angle: 0.10 rad}  # allowed change from nominal (thesis 7.1)
 joints: [J1, J2, J4, J5]                  # measured joints, in command-line order
+# Ranges used to sample configurations (identifiability, drawings); a choice, not the robot's limits.
+joint_limits: {J1: [-40 deg, 40 deg], J2: [-40 deg, 40 deg], J4: [-60 deg, 60 deg], J5: [-60 deg, 60 deg]}
 # Trans(X, Y, Z) . Rot(z, Rz) . Rot(y, Ry) . Rot(x, Rx)   (order reconstructed)
 world_to_base: {x: X, y: Y, z: Z, rz: Rz, ry: Ry, rx: Rx}
 links:   # A = Rot(z, theta) Trans(z, d) Trans(x, a) Rot(x, alpha) Rot(y, beta)   (thesis eq. 3.10)

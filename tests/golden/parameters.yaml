@@ -3,3 +3,6 @@
 03_modelling:
   n_configurations: 2
   n_sweep: 41
+04_parameter_selection:
+  n_poses: 40
+  n_steps: 9
