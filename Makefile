@@ -19,8 +19,14 @@ $(STAMP): pyproject.toml requirements/constraints.txt
 	$(BIN)/python -m ipykernel install --sys-prefix --name python3 --display-name "Python 3" > /dev/null
 	touch $@
 
+MATHJAX := book/_static/mathjax/tex-chtml.js
+
+# MathJax 3 from the installed package, served by the book itself (no network when reading it).
+$(MATHJAX): $(STAMP)
+	$(BIN)/python -c "import mathjax, pathlib, shutil; shutil.copytree(pathlib.Path(mathjax.__file__).parent / 'static' / 'mathjax' / 'es5', 'book/_static/mathjax', dirs_exist_ok=True)"
+
 # The HTML book in _build/html, every chapter executed (warnings and cell errors fail the build).
-book: $(STAMP)
+book: $(STAMP) $(MATHJAX)
 	$(BIN)/jupyter-book build . --warningiserror --nitpick --keep-going --all
 
 # Unit and property tests, golden-notebook drift checks, and nbval on tests/golden.

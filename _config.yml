@@ -13,6 +13,7 @@ exclude_patterns:
   - linkcal
   - data
   - runs
+  - book/_static
   - ".*"
   - ".*/**"
   - "**/.*"
@@ -57,3 +58,6 @@ sphinx:
     nb_merge_streams: true
     suppress_warnings: ["mystnb.unknown_mime_type"]
     html_show_sourcelink: false
+    # MathJax is served from the book (make book copies it from the django-static-mathjax package)
+    html_static_path: ["book/_static"]
+    mathjax_path: mathjax/tex-chtml.js

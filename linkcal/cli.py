@@ -12,6 +12,9 @@ import sys
 
 import numpy as np
 
+from . import calibration_cli, measurement_cli
+from . import selection_cli
+from . import batch_cli
 from .chainfile import load_chain
 from .data import load_model
 from .errors import InputError, LinkcalError
@@ -180,6 +183,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help='one JSON list of records with "name", "seconds", "baseline_seconds", '
                             '"thesis_seconds"')
     bench.set_defaults(handler=_command_bench)
+    measurement_cli.register(sub)
+    calibration_cli.register(sub)
+    selection_cli.register(sub)
+    batch_cli.register(sub)
     return parser
 
 

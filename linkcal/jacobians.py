@@ -31,7 +31,8 @@ from .chain import Chain, Term
 from .transforms import invert_transform, rot_x, rot_y, rot_z, translation
 from .units import LENGTH
 
-__all__ = ["METHODS", "ROWS_PER_POSE", "TRANSLATION_ROWS", "exact_jacobian", "numeric_jacobian",
+__all__ = ["METHODS", "ROWS_PER_POSE", "TRANSLATION_ROWS", "exact_jacobian", "position_jacobian",
+           "numeric_jacobian",
            "symbolic_jacobian", "pose_jacobian", "stack", "scale_lengths", "twist_from_differential"]
 
 METHODS = ("euler", "points", "numeric", "exact")
@@ -139,6 +140,14 @@ def exact_jacobian(chain: Chain, q, p=None) -> np.ndarray:
             jacobian += twist[:, :, None] * g[:, None, :]
         suffix = matrix @ suffix
     return jacobian
+
+
+def position_jacobian(chain: Chain, q, p=None) -> np.ndarray:
+    """d(tool position in the world frame)/dp, ``(N, 3, P)``: the exact translation rows turned
+    from the tool frame into the world frame (for position-only measurements)."""
+    q = chain.check_joints(q)
+    tool2world = chain.forward(q, p)
+    return tool2world[:, :3, :3] @ exact_jacobian(chain, q, p)[:, :3]
 
 
 def numeric_jacobian(chain: Chain, q, p=None, step: float = 1e-6, scheme: str = "forward") -> np.ndarray:

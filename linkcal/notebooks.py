@@ -8,6 +8,9 @@ papermill with the small parameters of ``tests/golden/parameters.yaml``.
 from __future__ import annotations
 
 import ast
+import json
+import math
+import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,7 +20,8 @@ import yaml
 from .errors import InputError
 
 __all__ = ["ROOT", "BOOK_DIR", "GOLDEN_DIR", "ChapterParameter", "chapter_files", "read_chapter",
-           "chapter_parameters", "check_parameter_values", "code_cells", "execute_chapter", "main"]
+           "chapter_parameters", "check_parameter_values", "code_cells", "execute_chapter", "main",
+           "RESULTS_ENV", "record_result"]
 
 ROOT = Path(__file__).resolve().parent.parent
 BOOK_DIR = ROOT / "book"
@@ -44,7 +48,11 @@ def read_chapter(path):
     """A chapter as an ``nbformat`` notebook (via jupytext)."""
     import jupytext
 
-    return jupytext.read(Path(path), fmt="md:myst")
+    notebook = jupytext.read(Path(path), fmt="md:myst")
+    # jupytext draws random cell ids; fixed ones keep regenerated goldens byte-stable
+    for index, cell in enumerate(notebook.cells):
+        cell["id"] = f"cell-{index:03d}"
+    return notebook
 
 
 def code_cells(notebook) -> list:
@@ -98,14 +106,22 @@ def check_parameter_values(path, values: dict) -> None:
                              str(path), where=name)
 
 
-def execute_chapter(chapter, output, parameters: dict | None = None, cwd=None, progress: bool = False):
-    """Convert ``chapter`` with jupytext and execute it with papermill into ``output``."""
+def execute_chapter(chapter, output, parameters: dict | None = None, cwd=None, progress: bool = False,
+                    extra_cells=(), **engine_kwargs):
+    """Convert ``chapter`` with jupytext and execute it with papermill into ``output``.
+
+    ``extra_cells`` are code-cell sources appended after the chapter's last
+    cell (tagged ``linkcal-extra``); ``engine_kwargs`` go to
+    ``papermill.execute_notebook`` (for example ``kernel_manager_class``).
+    """
     import nbformat
     import papermill
 
     parameters = parameters or {}
     check_parameter_values(chapter, parameters)
     notebook = read_chapter(chapter)
+    for source in extra_cells:
+        notebook.cells.append(nbformat.v4.new_code_cell(source, metadata={"tags": ["linkcal-extra"]}))
     notebook.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
     output = Path(output)
     output.parent.mkdir(parents=True, exist_ok=True)
@@ -115,10 +131,53 @@ def execute_chapter(chapter, output, parameters: dict | None = None, cwd=None, p
         papermill.execute_notebook(
             str(source), str(output), parameters=parameters, kernel_name="python3",
             cwd=str(cwd or Path(chapter).parent), progress_bar=progress, language="python",
+            **engine_kwargs,
         )
     finally:
         source.unlink(missing_ok=True)
     return output
+
+
+RESULTS_ENV = "LINKCAL_RESULTS"
+
+
+def _result_value(value):
+    """``value`` as a JSON scalar (numpy scalars unwrapped, non-finite floats as None), or TypeError."""
+    if hasattr(value, "item") and getattr(value, "shape", None) == ():
+        value = value.item()  # numpy scalar or 0-d array
+    if value is None or isinstance(value, (bool, int, str)):
+        return value
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    raise TypeError(f"record_result takes a number, a string, a bool or None, not {type(value).__name__}")
+
+
+def record_result(name: str, value) -> None:
+    """Record one named result of a chapter for ``linkcal batch``; a no-op outside a batch run.
+
+    A batch run sets the environment variable ``LINKCAL_RESULTS`` of the
+    chapter's kernel to a JSON file; each call adds or replaces ``name`` in
+    it, atomically. Without the variable (the book build, nbval, a reader's
+    Jupyter) nothing is written and nothing is shown, but ``name`` and
+    ``value`` are still checked: ``value`` must be a number, a string, a
+    bool or None (numpy scalars are unwrapped; NaN and infinities become
+    None), one column of the batch's results table.
+    """
+    if not isinstance(name, str) or not name or name != name.strip() or "\n" in name:
+        raise ValueError(f"record_result needs a non-empty one-line name, got {name!r}")
+    value = _result_value(value)
+    path = os.environ.get(RESULTS_ENV)
+    if not path:
+        return
+    path = Path(path)
+    try:
+        recorded = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        recorded = {}
+    recorded[name] = value
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    temporary.write_text(json.dumps(recorded, indent=1, allow_nan=False), encoding="utf-8")
+    os.replace(temporary, path)
 
 
 def _strip_volatile_metadata(path: Path) -> None:

@@ -93,3 +93,33 @@ def test_rank_of_a_chain_file(capsys):
     path = DATA_DIR / "models" / "textbook" / "puma560.yaml"
     assert main(["rank", "--chain", str(path), "--poses", "30", "--method", "numeric", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["rank_J"] == 30
+
+
+def test_calibrate_json_and_written_chain(tmp_path, capsys):
+    from linkcal.data import DATA_DIR
+    from linkcal.chainfile import load_chain
+
+    out = tmp_path / "calibrated.yaml"
+    folder = DATA_DIR / "campaign" / "set1"
+    assert main(["calibrate", "--model", "1", "--data", str(folder), "--json", "--out", str(out)]) == 0
+    report = json.loads(capsys.readouterr().out)
+    for stage in ("initial", "calibrated", "verification"):
+        assert {"translation_mm", "rotation_deg"} <= set(report["rms"][stage])
+    assert report["rms"]["calibrated"]["translation_mm"] < report["rms"]["initial"]["translation_mm"] / 2
+    names = [p["name"] for p in report["parameters"]]
+    assert len(names) == 18 and "Y" not in names
+    assert all({"nominal", "updated", "change", "std", "at_bound"} <= set(p) for p in report["parameters"])
+    calibrated = load_chain(out)
+    updated = {p["name"]: p["updated"] for p in report["parameters"]}
+    i = calibrated.parameters.index("a2")
+    assert calibrated.parameters.nominal[i] * 1e3 == pytest.approx(updated["a2"], abs=1e-6)
+    # the written chain is accepted by the other commands
+    assert main(["pose", "--chain", str(out), "--joints", "0,0,0,0", "--json"]) == 0
+    capsys.readouterr()
+
+
+def test_calibrate_rejects_a_bad_split(capsys):
+    from linkcal.data import DATA_DIR
+
+    assert main(["calibrate", "--model", "1", "--data", str(DATA_DIR / "campaign" / "set1"), "--split", "1.5"]) == 2
+    assert "--split" in capsys.readouterr().err

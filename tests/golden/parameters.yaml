@@ -6,3 +6,18 @@
 04_parameter_selection:
   n_poses: 40
   n_steps: 9
+05_measurement:
+  noise_frames: 300
+  budget_duration_s: 60.0
+07_calibration:
+  n_splits: 3
+  n_starts: 1
+  n_workspace: 200
+06_pose_selection:
+  planar_scale: 1.0
+  convention_pools: 500
+  sweep_repeats: 8
+  sweep_subsets: 4
+  twin_pools: 2
+  twin_subsets: 2
+  quick_bench: true

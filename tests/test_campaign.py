@@ -1,0 +1,207 @@
+"""The digital twin: reproducible campaign, switchable error sources, the default error budget."""
+
+import dataclasses
+import filecmp
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from linkcal import campaign as twin
+from linkcal.chainfile import load_chain
+from linkcal.cli import main
+from linkcal.data import DATA_DIR, load_thesis_table
+from linkcal.encoders import angles_from_counts
+from linkcal.errors import InputError
+from linkcal.measurement import prepare_poses
+from linkcal.tracker import fit_rms, tool2world_from_markers, tool2world_from_quaternion
+
+COMMITTED = DATA_DIR / "campaign"
+SHORT = dataclasses.replace(twin.default_config(), sets=("a", "b"),
+                            motion=dataclasses.replace(twin.default_config().motion, duration_s=40.0),
+                            lines=dataclasses.replace(twin.default_config().lines, enabled=False))
+
+
+def test_committed_campaign_is_regenerated_identically(tmp_path, monkeypatch):
+    recorded = yaml.safe_load((COMMITTED / "campaign.yaml").read_text())
+    command = recorded["command"].split()
+    assert command[:3] == ["linkcal", "campaign", "--out"] and command[3] == "data/campaign"
+    monkeypatch.chdir(tmp_path)
+    assert main(command[1:]) == 0
+    produced = sorted(p.relative_to(tmp_path / "data/campaign") for p in (tmp_path / "data/campaign").rglob("*")
+                      if p.is_file())
+    committed = sorted(p.relative_to(COMMITTED) for p in COMMITTED.rglob("*") if p.is_file())
+    assert produced == committed
+    for relative in committed:
+        assert filecmp.cmp(tmp_path / "data/campaign" / relative, COMMITTED / relative, shallow=False), relative
+    assert sum((COMMITTED / r).stat().st_size for r in committed) < 20e6
+
+
+def test_config_round_trips_and_rejects_bad_entries(tmp_path):
+    config = twin.default_config()
+    assert twin.config_from_dict(twin.config_to_dict(config)) == config
+    assert twin.load_config(COMMITTED / "campaign.yaml") == config
+    with pytest.raises(InputError, match="unknown key 'jiter'") as caught:
+        twin.config_from_dict({"tracker_jitter": {"jiter": 1}})
+    assert caught.value.where == "tracker_jitter.jiter"
+    with pytest.raises(InputError, match="expected a number"):
+        twin.config_from_dict({"backlash": {"scale": "big"}})
+    with pytest.raises(InputError, match="calibration bound"):
+        twin.config_from_dict({"model_error": {"deviations": {"a2": "12 mm"}}})
+    with pytest.raises(InputError, match="held constant"):
+        twin.config_from_dict({"model_error": {"deviations": {"Y": "1 mm"}}})
+    with pytest.raises(InputError, match="expected a number") as caught:
+        twin.config_from_dict({"encoder_offsets": {"offsets_deg": {"J2": "a lot"}}})
+    assert caught.value.where == "encoder_offsets.offsets_deg.J2"
+    partial = twin.config_from_dict({"backlash": {"half_width_deg": {"J1": 1.0}}})
+    assert partial.backlash.half_width_deg == config.backlash.half_width_deg | {"J1": 1.0}
+    with pytest.raises(InputError, match="unknown error source"):
+        config.with_sources(off=["gremlins"])
+
+
+def test_truth_file_is_the_true_linkage_inside_the_bounds():
+    chain, values = twin.true_chain_values(twin.default_config())
+    truth = load_chain(COMMITTED / "set1" / twin.TRUTH_FILE)
+    np.testing.assert_allclose(truth.parameters.nominal, values, atol=1e-12)
+    deviation = np.abs(values - chain.parameters.nominal)
+    assert np.all(deviation < chain.parameters.bound)
+    assert np.all(deviation[chain.parameters.held] == 0)
+    for name in ("set2", "set3"):  # one linkage, one zeroing for the whole campaign
+        assert (COMMITTED / name / twin.TRUTH_FILE).read_text() == (COMMITTED / "set1" / twin.TRUTH_FILE).read_text()
+
+
+def test_play_operator_on_a_triangle_wave():
+    up = np.linspace(0.0, 1.0, 101)
+    signal = np.concatenate([up, up[::-1][1:]])
+    gap = twin.play_operator(signal, 0.1)
+    assert np.all(np.abs(gap) <= 0.1 + 1e-15)
+    # going up, the follower is dragged 0.1 behind once the play is taken up; at the turn it stays put
+    np.testing.assert_allclose(gap[20:101], -0.1, atol=1e-12)
+    np.testing.assert_allclose(gap[101:110], -0.1 + (1.0 - signal[101:110]), atol=1e-12)
+    np.testing.assert_allclose(gap[130:], 0.1, atol=1e-12)
+    assert np.all(twin.play_operator(signal, 0.0) == 0)
+
+
+def test_with_every_source_off_the_logs_are_the_truth():
+    config = SHORT.with_sources(only=())
+    recording = twin.simulate_campaign(config, 3, sets=["a"]).sets[0]
+    ee = recording.tracker_tool == "end_effector"
+    assert set(recording.status) == {"ok"}
+    measured = tool2world_from_quaternion(recording.quaternion[ee], recording.translation[ee])
+    np.testing.assert_allclose(measured, recording.tool2world_true[ee], atol=1e-12)
+    np.testing.assert_allclose(recording.rms_error, 0, atol=1e-12)
+    gains = recording.recording.counts_per_revolution
+    angles = angles_from_counts(recording.counts, gains=gains)
+    half_count = np.pi / np.array([gains[j] for j in ("J1", "J2", "J4", "J5")])
+    assert np.all(np.abs(angles - recording.q_true_encoder) <= half_count * (1 + 1e-9))
+    assert half_count.max() < 1e-6  # "off" means counts 10,000 times finer
+    assert recording.clock_offset_s == 0
+
+
+def test_one_source_alone_changes_only_its_part():
+    base = SHORT.with_sources(only=())
+    clean = twin.simulate_campaign(base, 3, sets=["a"]).sets[0]
+    backlash = twin.simulate_campaign(SHORT.with_sources(only=["backlash"]), 3, sets=["a"]).sets[0]
+    np.testing.assert_allclose(backlash.translation, clean.translation, atol=1e-15)  # tracker untouched
+    angles = angles_from_counts(backlash.counts, gains=backlash.recording.counts_per_revolution)
+    gap = np.degrees(angles - backlash.q_true_encoder)
+    play = np.array([0.5 * 0.5, 0.5 * 0.5, 0.25, 0.25])  # preload halves the play of J1 and J2
+    assert np.all(np.abs(gap) <= play + 1e-4) and np.all(np.abs(gap).max(axis=0) > 0.9 * play)
+    doubled = twin.simulate_campaign(SHORT.with_sources(only=["backlash"], scales={"backlash": 2}), 3,
+                                     sets=["a"]).sets[0]
+    gap2 = np.degrees(angles_from_counts(doubled.counts, gains=doubled.recording.counts_per_revolution)
+                      - doubled.q_true_encoder)
+    assert np.abs(gap2).max(axis=0) == pytest.approx(2 * np.abs(gap).max(axis=0), rel=1e-3)
+    quantised = twin.simulate_campaign(SHORT.with_sources(only=["quantisation"]), 3, sets=["a"]).sets[0]
+    error = angles_from_counts(quantised.counts) - quantised.q_true_encoder
+    assert np.all(np.abs(error) <= np.pi / np.array([1072000, 1072000, 6400, 800]) + 1e-12)
+
+
+def test_outliers_keep_a_low_indicator_and_bad_frames_raise_it():
+    config = SHORT.with_sources(only=["outliers", "bad_frames"], scales={"outliers": 10, "bad_frames": 3})
+    campaign = twin.simulate_campaign(config, 5, sets=["a"])
+    recording = campaign.sets[0]
+    ee = recording.tracker_tool == "end_effector"
+    kind, rms = recording.kind[ee], recording.rms_error[ee]
+    assert (kind == "outlier").sum() > 20 and (kind == "bad frame").sum() > 20
+    assert rms[kind == "outlier"].max() < 1e-9  # a reflection at the tool's own distances fits perfectly
+    assert np.median(rms[kind == "bad frame"]) > 0.2e-3
+    measured = tool2world_from_quaternion(recording.quaternion[ee], recording.translation[ee])
+    angle = np.arccos(np.clip((np.trace(np.swapaxes(measured[:, :3, :3], 1, 2) @ recording.tool2world_true[ee][:, :3, :3],
+                                        axis1=1, axis2=2) - 1) / 2, -1, 1))
+    assert np.degrees(angle[kind == "outlier"]).min() > 5
+
+
+def test_sets_do_not_depend_on_which_others_are_simulated():
+    both = twin.simulate_campaign(SHORT, 11)
+    alone = twin.simulate_campaign(SHORT, 11, sets=["b"])
+    assert np.array_equal(both.sets[1].counts, alone.sets[0].counts)
+    assert np.array_equal(both.sets[1].translation, alone.sets[0].translation)
+    other = twin.simulate_campaign(SHORT, 12, sets=["b"])
+    assert not np.array_equal(other.sets[0].counts, alone.sets[0].counts)
+
+
+def test_motion_stays_inside_its_documented_limits():
+    config = twin.default_config()
+    recording = twin.simulate_campaign(SHORT, 2, sets=["a"]).sets[0]
+    limits = twin.motion_limits(config.motion)
+    for j, joint in enumerate(("J1", "J2", "J4", "J5")):
+        low, high = limits[joint]
+        assert low - 1e-12 <= recording.q_true_encoder[:, j].min() and recording.q_true_encoder[:, j].max() <= high + 1e-12
+    pitch = recording.q_true_encoder[:, [0, 2, 3]].sum(axis=1)
+    assert np.degrees(np.abs(pitch)).max() <= config.motion.pitch_half_range_deg + 1e-9
+
+
+def test_tracker_indicator_is_the_fit_residual_of_the_logged_markers():
+    """The logged indicator equals an independent refit of the simulated markers."""
+    config = SHORT.with_sources(only=["tracker_accuracy", "tracker_jitter", "tool_geometry"])
+    campaign = twin.simulate_campaign(config, 4, sets=["a"])
+    recording, lab = campaign.sets[0], campaign.lab
+    ee = np.flatnonzero(recording.tracker_tool == "end_effector")[:50]
+    # the same draws: rebuild the measured markers from the twin's truth and the lab's error model
+    true_markers = np.einsum("nij,mj->nmi", recording.tool2world_true[ee][:, :3, :3], lab.end_effector_true_markers)
+    true_markers += recording.tool2world_true[ee][:, None, :3, 3]
+    noisy = true_markers + lab.field(true_markers)
+    fitted = tool2world_from_markers(noisy, lab.end_effector_markers)
+    # jitter is small: the logged indicator and pose agree with the jitter-free refit to its size
+    assert np.abs(fit_rms(noisy, lab.end_effector_markers, fitted) - recording.rms_error[ee]).max() < 0.1e-3
+    assert np.abs(fitted[:, :3, 3] - recording.translation[ee]).max() < 0.2e-3
+
+
+def test_default_campaign_mirrors_the_thesis_error_budget():
+    """Thesis 5.2.2 and Table 7.1: each set within about 15 % of the thesis's numbers."""
+    thesis = load_thesis_table("text_5").set_index("quantity")["value"]
+    for name in ("set1", "set2", "set3"):
+        _, _, report = prepare_poses(COMMITTED / name, model=1, seed=0)
+        got = report.as_dict()
+        for key, thesis_key in [("raw", "raw_poses"), ("after_indicator", "after_indicator"),
+                                ("after_error_cutoffs", "after_error_cutoffs"),
+                                ("translation_cutoff_mm", "translation_cutoff"),
+                                ("rotation_cutoff_deg", "rotation_cutoff"), ("indicator_mean_mm", "indicator_mean"),
+                                ("initial_rms_translation_mm", "initial_rms_translation"),
+                                ("initial_rms_rotation_deg", "initial_rms_rotation")]:
+            assert got[key] == pytest.approx(thesis[thesis_key], rel=0.15), (name, key)
+        # the extremes of the indicator are single frames: "approximately 0.10 to 1.50 mm"
+        assert 0.02 < got["indicator_min_mm"] < 0.15 and 1.0 < got["indicator_max_mm"] < 2.0
+
+
+def test_campaign_cli_options_reach_the_configuration(tmp_path, capsys):
+    out = tmp_path / "c"
+    assert main(["campaign", "--out", str(out), "--seed", "1", "--duration", "30", "--no-lines",
+                 "--off", "outliers", "--scale", "backlash=0", "--json"]) == 0
+    recorded = yaml.safe_load((out / "campaign.yaml").read_text())
+    assert recorded["config"]["outliers"]["enabled"] is False
+    assert recorded["config"]["backlash"]["scale"] == 0
+    assert recorded["config"]["motion"]["duration_s"] == 30
+    assert "--off outliers" in recorded["command"] and "--scale backlash=0" in recorded["command"]
+    assert not (out / "lines").exists() and (out / "set3" / "tracker.csv").exists()
+    assert '"bytes"' in capsys.readouterr().out
+
+
+def test_campaign_help_documents_every_error_source(capsys):
+    with pytest.raises(SystemExit):
+        main(["campaign", "--help"])
+    text = capsys.readouterr().out
+    for source in twin.SOURCES:
+        assert source in text

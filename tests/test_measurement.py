@@ -1,0 +1,199 @@
+"""The pipeline of thesis 5.2: pairing, pose errors, filtering with reasons, the seeded split."""
+
+import dataclasses
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from linkcal import campaign as twin
+from linkcal.chainfile import load_chain
+from linkcal.cli import main
+from linkcal.data import DATA_DIR, load_model
+from linkcal.errors import InputError
+from linkcal.logs import read_tracker_log
+from linkcal.measurement import (REASONS, PoseSet, estimate_clock_offset, filter_poses, load_set,
+                                 pair_first_sample, pair_interpolated, pose_error_components, pose_error_rms,
+                                 prepare_poses, prepare_poses_from_logs, rotation_error, split_poses,
+                                 translation_error, wrap_angle)
+from linkcal.transforms import pose6_transform
+
+SET1 = DATA_DIR / "campaign" / "set1"
+
+
+@pytest.fixture(scope="module")
+def set1():
+    return prepare_poses(SET1, model=1, seed=0)
+
+
+def test_pose_error_components_of_a_known_offset():
+    predicted = pose6_transform(0.5, -0.2, -1.0, 0.1, 0.2, -0.3)[None]
+    measured = pose6_transform(0.503, -0.204, -1.0, 0.1 + 0.01, 0.2 - 0.02, -0.3 + 0.005)[None]
+    errors = pose_error_components(measured, predicted)
+    np.testing.assert_allclose(errors, [[0.003, -0.004, 0.0, 0.01, -0.02, 0.005]], atol=1e-12)
+    assert translation_error(errors)[0] == pytest.approx(0.005)
+    assert rotation_error(errors)[0] == pytest.approx(np.sqrt(0.01 ** 2 + 0.02 ** 2 + 0.005 ** 2))
+    np.testing.assert_allclose(pose_error_components(predicted, predicted), 0, atol=1e-15)
+
+
+def test_euler_differences_wrap_across_pi():
+    predicted = pose6_transform(0, 0, 0, np.pi - 0.01, 0, 0)[None]
+    measured = pose6_transform(0, 0, 0, -np.pi + 0.02, 0, 0)[None]
+    assert pose_error_components(measured, predicted)[0, 3] == pytest.approx(0.03)
+    np.testing.assert_allclose(wrap_angle([np.pi, -np.pi, 3 * np.pi, 0.5]), [np.pi, np.pi, np.pi, 0.5])
+
+
+def test_rms_pools_the_three_components():
+    errors = np.array([[3, 0, 0, 0.1, 0, 0], [0, 4, 0, 0, 0.2, 0]], dtype=float)
+    translation, rotation = pose_error_rms(errors)
+    assert translation == pytest.approx(np.sqrt((9 + 16) / 6))
+    assert rotation == pytest.approx(np.sqrt((0.01 + 0.04) / 6))
+
+
+def synthetic_poses(chain, offsets_mm, indicator_mm):
+    n = len(offsets_mm)
+    q = np.zeros((n, 4))
+    q[:, 0] = np.linspace(-0.3, 0.3, n)
+    tool2world = chain.forward(q).copy()
+    tool2world[:, 0, 3] += np.asarray(offsets_mm) * 1e-3
+    return PoseSet(q, tool2world, np.asarray(indicator_mm) * 1e-3, np.arange(n), np.arange(n) + 2,
+                   np.arange(n) + 2, "synthetic")
+
+
+def test_filter_cutoffs_are_multiples_of_the_mean_over_poses_that_passed_the_indicator(models):
+    offsets = [10, 10, 10, 10, 10, 10, 10, 10, 200, 12, 500]
+    indicator = [0.1, 0.2, 0.25, 0.3, 0.1, 0.1, 0.1, 0.2, 0.2, 0.1, 0.9]
+    result = filter_poses(synthetic_poses(models[1], offsets, indicator), models[1])
+    passed = np.array(indicator) <= 0.30
+    mean = np.mean(np.array(offsets)[passed]) * 1e-3
+    assert result.translation_cutoff == pytest.approx(2.5 * mean)
+    assert result.mean_translation_error == pytest.approx(mean)
+    assert list(result.reason) == ["kept"] * 8 + ["translation error above cutoff", "kept", "indicator above cutoff"]
+    assert result.rotation_cutoff == pytest.approx(0, abs=1e-12)  # no rotation error at all
+    with pytest.raises(InputError, match="no pose has a tracker indicator"):
+        filter_poses(synthetic_poses(models[1], [1, 2], [0.5, 0.6]), models[1])
+
+
+def test_split_sizes_and_reproducibility():
+    calibration, verification = split_poses(371, np.random.default_rng(0))
+    assert len(calibration) == 260 and len(verification) == 111
+    assert set(calibration).isdisjoint(verification) and set(calibration) | set(verification) == set(range(371))
+    again, _ = split_poses(371, np.random.default_rng(0))
+    other, _ = split_poses(371, np.random.default_rng(1))
+    assert np.array_equal(calibration, again) and not np.array_equal(calibration, other)
+    with pytest.raises(InputError, match="strictly between"):
+        split_poses(10, np.random.default_rng(0), 1.0)
+
+
+def test_first_sample_pairing_against_a_pandas_groupby():
+    encoders, tracker, recording = load_set(SET1)
+    pairing = pair_first_sample(encoders, tracker, recording.end_effector_tool, recording)
+    frame = pd.DataFrame({"t": tracker.timestamp, "tool": tracker.tool, "status": tracker.status,
+                          "row": np.arange(len(tracker))})
+    first_frames = frame[(frame.tool == "end_effector") & (frame.status == "ok")].groupby("t").row.first()
+    first_samples = pd.Series(np.arange(len(encoders)), index=encoders.timestamp).groupby(level=0).first()
+    common = first_frames.index.intersection(first_samples.index)
+    assert np.array_equal(pairing.tracker_index, first_frames[common].to_numpy())
+    assert np.array_equal(pairing.encoder_index, first_samples[common].to_numpy())
+
+
+def test_every_tracker_row_is_accounted_for_by_reason(set1):
+    calibration, verification, report = set1
+    tracker = read_tracker_log(SET1 / "tracker.csv")
+    counts = report.reason_counts()
+    assert sum(counts.values()) == len(tracker) == report.tracker_rows
+    assert set(report.row_reason) <= set(REASONS)
+    assert counts["other tool"] == int(np.sum(tracker.tool == "f200i"))
+    ee = tracker.tool == "end_effector"
+    assert counts["status missing"] == int(np.sum(ee & (tracker.status == "missing")))
+    assert counts["status out of volume"] == int(np.sum(ee & (tracker.status == "out of volume")))
+    stages = report.counts
+    assert counts["calibration"] == stages["calibration"] == len(calibration)
+    assert counts["verification"] == stages["verification"] == len(verification)
+    assert stages["raw"] - stages["after_indicator"] == counts["indicator above cutoff"]
+    assert stages["after_indicator"] - stages["after_error_cutoffs"] == (
+        counts["translation error above cutoff"] + counts["rotation error above cutoff"])
+    assert stages["after_error_cutoffs"] == stages["calibration"] + stages["verification"]
+    # the poses carry their rows: each calibration pose's tracker line has the reason "calibration"
+    line_reason = dict(zip(tracker.line, report.row_reason))
+    assert {line_reason[line] for line in calibration.tracker_line} == {"calibration"}
+    removed = report.raw.indicator > 0.30e-3
+    assert np.all(report.pose_reason[removed] == "indicator above cutoff")
+
+
+def test_prepare_poses_returns_consistent_pose_sets(set1, models):
+    calibration, verification, report = set1
+    assert calibration.q.shape == (len(calibration), 4) and calibration.tool2world.shape == (len(calibration), 4, 4)
+    assert np.all(calibration.indicator <= 0.30e-3)
+    kept = report.raw.subset(report.result.kept)
+    assert len(kept) == len(calibration) + len(verification)
+    errors = pose_error_components(calibration.tool2world, models[1].forward(calibration.q))
+    assert pose_error_rms(errors) == pytest.approx(report.rms("calibration"))
+    table = calibration.table()
+    assert list(table.columns[:3]) == ["timestamp_s", "tracker_line", "encoder_line"] and len(table) == len(calibration)
+
+
+def test_interpolated_pairing_removes_the_timing_error():
+    """On the twin, where the true exposure and sample times are known."""
+    config = dataclasses.replace(twin.default_config(), sets=("a",),
+                                 motion=dataclasses.replace(twin.default_config().motion, duration_s=150.0),
+                                 lines=dataclasses.replace(twin.default_config().lines, enabled=False))
+    campaign = twin.simulate_campaign(config, 21)
+    recording = campaign.sets[0]
+    encoders, tracker, settings = recording.logs()
+    t_encoder = recording.encoder_time
+    first = pair_first_sample(encoders, tracker, "end_effector", settings)
+    first_lag = recording.tracker_time[first.tracker_index] - t_encoder[first.encoder_index]
+    true_offset = recording.clock_offset_s + config.sync.latency_s
+    interpolated = pair_interpolated(encoders, tracker, "end_effector", true_offset, settings)
+    # the interpolation instant on the encoder's true time base
+    q_true = recording.q_true_tracker[interpolated.tracker_index]
+    assert np.abs(np.median(first_lag)) > 0.2
+    first_error = np.abs(first.q - recording.q_true_tracker[first.tracker_index]).mean()
+    assert np.abs(interpolated.q - q_true).mean() < 0.5 * first_error
+    # backlash makes the encoders lag the joints, and the estimate includes that lag
+    estimate = estimate_clock_offset(encoders, tracker, "end_effector", load_model(1), settings)
+    assert true_offset - 0.3 < estimate < true_offset
+    # without backlash the estimate finds the clocks' own offset (plus the tracker's latency)
+    clean = twin.simulate_campaign(config.with_sources(off=["backlash"]), 21).sets[0]
+    encoders, tracker, settings = clean.logs()
+    estimate = estimate_clock_offset(encoders, tracker, "end_effector", load_model(1), settings)
+    assert abs(estimate - true_offset) < 0.05
+
+
+def test_interpolated_pipeline_against_the_truth_file():
+    truth = load_chain(SET1 / "truth.yaml")
+    rms = {}
+    for pairing in ("first", "interpolate"):
+        _, _, report = prepare_poses(SET1, model=1, seed=0, pairing=pairing)
+        kept = report.raw.subset(report.result.kept)
+        rms[pairing] = pose_error_rms(pose_error_components(kept.tool2world, truth.forward(kept.q)))[0]
+        assert report.counts["raw"] > 400
+    assert rms["interpolate"] < 0.7 * rms["first"]
+
+
+def test_filter_cli_json_and_text(capsys):
+    assert main(["filter", str(SET1), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in ("raw", "after_indicator", "after_error_cutoffs", "calibration", "verification",
+                "translation_cutoff_mm", "rotation_cutoff_deg", "initial_rms_translation_mm",
+                "initial_rms_rotation_deg"):
+        assert key in out
+    assert sum(out["tracker_rows_by_reason"].values()) == out["tracker_rows"]
+    assert main(["filter", str(SET1), "--seed", "3", "--pairing", "interpolate", "--clock-offset-s", "-0.26"]) == 0
+    text = capsys.readouterr().out
+    assert "clock offset (tracker minus encoders): -0.260 s" in text and "calibration / verification" in text
+
+
+def test_filter_cli_on_a_campaign_folder_names_its_sets(capsys):
+    assert main(["filter", str(DATA_DIR / "campaign")]) == 2
+    assert "it holds the sets set1, set2, set3" in capsys.readouterr().err
+
+
+def test_in_memory_logs_give_the_same_poses_as_the_files():
+    campaign = twin.simulate_campaign(twin.default_config(), 2009, sets=["set1"])
+    _, _, memory = prepare_poses_from_logs(*campaign.sets[0].logs(), 1, 0)
+    _, _, files = prepare_poses(SET1, 1, 0)
+    assert memory.counts == files.counts
+    np.testing.assert_allclose(memory.raw.tool2world, files.raw.tool2world, atol=1e-7)  # CSV precision

@@ -1,0 +1,166 @@
+"""Pose-selection searches (thesis 6.2) against brute force with stacked SVDs, and the relaxation bound."""
+
+import itertools
+import json
+import math
+
+import numpy as np
+import pytest
+
+from linkcal import cli
+from linkcal.criteria import CRITERIA, information_matrices
+from linkcal.data import DATA_DIR
+from linkcal.errors import InputError
+from linkcal.jacobians import exact_jacobian
+from linkcal.measurement import PoseSet
+from linkcal.selection import (elimination_search, elimination_search_batch, evaluate_subset,
+                               exchange_search, exhaustive_search, naive_criterion, random_search,
+                               relaxation_bound, select)
+
+from conftest import perturbed_parameters, random_joints
+
+SET1 = DATA_DIR / "campaign" / "set1"
+
+
+@pytest.fixture
+def pool(models, rng):
+    """Model-1 Jacobian blocks of ten random poses, free parameters only (metres, radians)."""
+    chain = models[1]
+    return exact_jacobian(chain, random_joints(rng, 10))[..., chain.parameters.free]
+
+
+def brute_force(blocks, keep, criterion, convention="jacobian"):
+    """Every subset, each by stacking its Jacobian and taking an SVD."""
+    scored = [(naive_criterion(blocks, s, criterion, blocks.shape[-1], convention), s)
+              for s in itertools.combinations(range(len(blocks)), keep)]
+    return max(scored, key=lambda item: item[0])
+
+
+@pytest.mark.parametrize("convention", ["jacobian", "thesis"])
+def test_exhaustive_search_equals_brute_force(pool, convention):
+    results = exhaustive_search(information_matrices(pool), 7, all_criteria=True, convention=convention)
+    for criterion in CRITERIA:
+        value, subset = brute_force(pool, 7, criterion, convention)
+        assert results[criterion].selected.tolist() == list(subset)
+        assert results[criterion].criterion_final == pytest.approx(value, rel=1e-9)
+        assert results[criterion].evaluations == math.comb(10, 3)
+    first = naive_criterion(pool, range(7), "O1", 18, convention)
+    assert results["O1"].extra["first_subset_value"] == pytest.approx(first, rel=1e-9)
+
+
+@pytest.mark.parametrize("criterion", CRITERIA)
+def test_elimination_search_equals_a_loop_with_stacked_svds(pool, criterion):
+    current, removed = list(range(len(pool))), []
+    while len(current) > 6:
+        scores = [naive_criterion(pool, [k for k in current if k != j], criterion, 18) for j in current]
+        removed.append(current.pop(int(np.argmax(scores))))
+    result = elimination_search(information_matrices(pool), 6, criterion)
+    assert result.selected.tolist() == current
+    assert result.extra["removed_in_order"].tolist() == removed
+    assert result.criterion_final == pytest.approx(naive_criterion(pool, current, criterion, 18), rel=1e-9)
+    assert result.criterion_initial == pytest.approx(naive_criterion(pool, range(10), criterion, 18), rel=1e-9)
+
+
+def test_batched_elimination_equals_one_pool_at_a_time(models, rng):
+    chain = models[1]
+    blocks = exact_jacobian(chain, random_joints(rng, 4 * 9))[..., chain.parameters.free].reshape(4, 9, 6, -1)
+    information = np.einsum("bkri,bkrj->bkij", blocks, blocks)
+    for criterion in CRITERIA:
+        batch = elimination_search_batch(information, 5, criterion, 18, "thesis")
+        for b in range(4):
+            assert batch[b].tolist() == elimination_search(information[b], 5, criterion, "thesis").selected.tolist()
+
+
+def test_ties_go_to_the_lowest_pose_number(pool):
+    information = information_matrices(pool)
+    information[[2, 5]] = 0.0  # two poses without information: removing either leaves the same total
+    first = elimination_search(information, 9, "O1")
+    assert first.not_selected.tolist() == [2]
+    both = elimination_search(information, 8, "O1")
+    assert both.extra["removed_in_order"].tolist() == [2, 5]
+    assert exhaustive_search(information, 9, "O1").not_selected.tolist() == [2]
+    batch = elimination_search_batch(information[None], 9, "O1", 18)
+    assert 2 not in batch[0]
+
+
+def test_random_search_is_the_best_of_its_draws_and_repeatable(pool):
+    information = information_matrices(pool)
+    a = random_search(information, 6, "O3", 25, np.random.default_rng(7))
+    b = random_search(information, 6, "O3", 25, np.random.default_rng(7))
+    assert a.selected.tolist() == b.selected.tolist() and a.criterion_final == b.criterion_final
+    draws = np.argsort(np.random.default_rng(7).random((25, 10)), axis=1)[:, :6]
+    best = max(naive_criterion(pool, d, "O3", 18) for d in draws)
+    assert a.criterion_final == pytest.approx(best, rel=1e-9)
+    assert random_search(information, 6, "O3", 25, np.random.default_rng(8)).criterion_final <= \
+        exhaustive_search(information, 6, "O3").criterion_final * (1 + 1e-12)
+
+
+def test_exchange_ends_at_a_local_optimum_never_worse_than_its_start(pool):
+    information = information_matrices(pool)
+    start = [0, 1, 2, 3, 4, 5]
+    result = exchange_search(information, 6, "O1", start=start)
+    assert result.criterion_final >= naive_criterion(pool, start, "O1", 18) * (1 - 1e-12)
+    chosen = set(result.selected.tolist())
+    for out, into in itertools.product(sorted(chosen), sorted(set(range(10)) - chosen)):
+        swapped = sorted(chosen - {out} | {into})
+        assert naive_criterion(pool, swapped, "O1", 18) <= result.criterion_final * (1 + 1e-9)
+    default = exchange_search(information, 6, "O1")
+    assert default.criterion_final >= elimination_search(information, 6, "O1").criterion_final * (1 - 1e-12)
+
+
+@pytest.mark.parametrize("convention", ["jacobian", "thesis"])
+def test_relaxation_bound_is_above_every_subset(pool, convention):
+    information = information_matrices(pool)
+    bound = relaxation_bound(information, 6, convention=convention)
+    best = brute_force(pool, 6, "O1", convention)[0]
+    assert bound["gap"] >= 0
+    assert bound["O1_bound"] >= best * (1 - 1e-12)
+    assert bound["O1_bound"] >= bound["O1_relaxed"]
+    w = bound["weights"]
+    assert w.sum() == pytest.approx(6) and w.min() >= 0 and w.max() <= 1
+
+
+def test_bad_requests_are_input_errors(pool):
+    information = information_matrices(pool)
+    with pytest.raises(InputError, match="criterion"):
+        elimination_search(information, 5, "O6")
+    with pytest.raises(InputError, match="cannot keep"):
+        elimination_search(information, 11, "O1")
+    with pytest.raises(InputError, match="search"):
+        select(information, 5, "O1", "annealing")
+    with pytest.raises(InputError, match="subsets"):
+        exhaustive_search(np.zeros((100, 2, 2)) + np.eye(2), 50, "O1")
+    with pytest.raises(InputError, match="full-rank"):
+        relaxation_bound(information_matrices(pool[:, :, :3].repeat(2, axis=2)), 5)
+
+
+def test_results_print_one_based_pose_numbers(pool):
+    result = elimination_search(information_matrices(pool), 8, "O2").as_dict()
+    assert sorted(result["selected"] + result["not_selected"]) == list(range(1, 11))
+    assert set(result["removed_in_order"]) == set(result["not_selected"])
+
+
+def test_evaluate_subset_recovers_a_known_truth(models, rng):
+    chain = models[1]
+    truth = perturbed_parameters(chain, rng, 0.3)
+    truth[chain.parameters.held] = chain.parameters.nominal[chain.parameters.held]
+    q = random_joints(rng, 30)
+    n = len(q)
+    poses = PoseSet(q, chain.forward(q, truth), np.zeros(n), np.arange(n), np.arange(n), np.arange(n))
+    out = evaluate_subset(chain, poses, poses, np.arange(0, 30, 2), "thesis", truth)
+    assert out["length_error"] < 1e-8 and out["angle_error"] < 1e-8
+    assert out["translation_verification"] < 1e-8 and out["translation_initial"] > 1e-4
+
+
+@pytest.mark.skipif(not (SET1 / "tracker.csv").exists(), reason="campaign not generated")
+def test_cli_select_json(capsys):
+    code = cli.main(["select", "--model", "1", "--data", str(SET1), "--criterion", "O4", "--search",
+                     "exhaustive", "--pool", "12", "--keep", "9", "--json"])
+    assert code == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in ("selected", "not_selected", "criterion_initial", "criterion_final", "seconds"):
+        assert key in out
+    assert len(out["selected"]) == 9 and sorted(out["selected"] + out["not_selected"]) == list(range(1, 13))
+    assert out["criterion_final"] >= 0 and out["evaluations"] == math.comb(12, 3)
+    assert cli.main(["select", "--model", "1", "--data", str(SET1), "--pool", "12", "--keep", "13"]) == 2
+    assert "cannot keep" in capsys.readouterr().err
