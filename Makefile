@@ -5,7 +5,9 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
 
-.PHONY: all install book test golden bench clean
+.PHONY: all install book book-check test golden bench clean
+
+CHROMIUM := /usr/bin/chromium
 
 all: test
 
@@ -29,9 +31,18 @@ $(MATHJAX): $(STAMP)
 book: $(STAMP) $(MATHJAX)
 	$(BIN)/jupyter-book build . --warningiserror --nitpick --keep-going --all
 
-# Unit and property tests, golden-notebook drift checks, and nbval on tests/golden.
+# The built book in headless Chromium (Debian's package, installed when missing; never
+# `playwright install`): every page loads without console errors, figures and math render,
+# internal links and cross-references resolve. A failing page is named.
+book-check: book
+	test -x $(CHROMIUM) || (apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y chromium)
+	$(BIN)/python -m linkcal.bookcheck _build/html
+
+# Unit and property tests, golden-notebook drift checks, nbval on tests/golden, then the book
+# built and checked in a browser.
 test: $(STAMP)
 	$(BIN)/python -m pytest --nbval-lax --nbval-sanitize-with tests/nbval_sanitize.cfg tests
+	$(MAKE) book-check
 
 # Re-execute the golden notebooks from the chapters with the small CI parameters.
 golden: $(STAMP)

@@ -14,6 +14,7 @@ exclude_patterns:
   - data
   - runs
   - book/_static
+  - book/_ext
   - ".*"
   - ".*/**"
   - "**/.*"
@@ -46,7 +47,14 @@ latex:
     targetname: linkcal.tex
 
 sphinx:
+  local_extensions:
+    # Sphinx 7.4 (pinned by jupyter-book 1.x) writes inline scripts twice; the second copy raises
+    # "Identifier 'THEBE_JS_URL' has already been declared" in the browser
+    sphinx_js_dedupe: book/_ext
   config:
+    # pydata-sphinx-theme reads the colour mode from here on a first visit (empty otherwise)
+    html_context:
+      default_mode: auto
     bibtex_reference_style: author_year
     bibtex_default_style: plain
     numfig: true

@@ -22,6 +22,7 @@ One module per idea:
 - :mod:`linkcal.data`: the project's data folder (models, campaign, transcribed thesis tables)
 - :mod:`linkcal.tables`, :mod:`linkcal.plotting`: tables and figures for the book
 - :mod:`linkcal.notebooks`, :mod:`linkcal.batch`: chapters as notebooks, golden notebooks, batch runs
+- :mod:`linkcal.bookcheck`: the built book checked in headless Chromium
 - :mod:`linkcal.bench`: benchmarks
 - :mod:`linkcal.cli` and ``*_cli`` modules: the ``linkcal`` command line
 """
