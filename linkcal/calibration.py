@@ -26,7 +26,7 @@ at the solution with the residual variance RSS / (m − n).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pandas as pd
@@ -235,8 +235,9 @@ def calibrate(chain: Chain, q, measured_tool2world, objective: str = DEFAULT_OBJ
     at_bound = np.zeros(len(nominal), dtype=bool)
     at_bound[free_index] = (np.abs(solution.x - lower) < 1e-6 * span) | (np.abs(solution.x - upper) < 1e-6 * span)
     # Variances from the per-pose residuals (m = 6N), without the 1/√N scaling of the objective.
-    raw_residuals = pose_residuals(chain, q, measured, values, objective).ravel()
-    raw_jacobian = _residual_jacobian(chain, q, measured, values, free_index, objective)
+    # the solver's residuals and Jacobian at the solution, without the objective's 1/√N scaling
+    raw_residuals = solution.fun * np.sqrt(n)
+    raw_jacobian = np.asarray(solution.jac) * np.sqrt(n)
     groups = (np.tile([0, 0, 0, 1, 1, 1], n) if variance == "grouped" and objective != "position" else None)
     covariance = parameter_covariance(raw_jacobian, raw_residuals, [parameters.names[i] for i in free_index],
                                       groups=groups)
@@ -261,6 +262,4 @@ def calibrate(chain: Chain, q, measured_tool2world, objective: str = DEFAULT_OBJ
 
 def chain_with_values(chain: Chain, values) -> Chain:
     """A copy of ``chain`` whose nominal parameter values are ``values`` (SI)."""
-    from dataclasses import replace
-
     return replace(chain, parameters=chain.parameters.with_nominal(values))
