@@ -74,7 +74,9 @@ from pathlib import Path
 import yaml
 
 from .errors import InputError, LinkcalError
-from .notebooks import RESULTS_ENV, chapter_parameters, check_parameter_values, execute_chapter
+from .files import write_json_atomic, write_text_atomic
+from .notebooks import (RESULTS_ENV, chapter_parameters, check_parameter_values, execute_chapter,
+                        logging_kernel_manager)
 
 __all__ = ["BatchSpec", "Run", "RunTask", "BatchSummary", "BatchError", "BatchInterrupted", "load_spec",
            "run_state", "run_batch", "execute_run", "gather", "RESULTS_FILE", "NOTEBOOK_FILE", "TABLE_FILE"]
@@ -331,19 +333,6 @@ class RunTask:
     cwd: str | None = None
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(temporary, "w", encoding="utf-8") as stream:
-        stream.write(text)
-        stream.flush()
-        os.fsync(stream.fileno())
-    os.replace(temporary, path)
-
-
-def _write_json_atomic(path: Path, data) -> None:
-    _write_atomic(path, json.dumps(data, indent=1, allow_nan=False) + "\n")
-
-
 def _result_cells(results: dict) -> list[str]:
     """One code cell that records the spec's result expressions."""
     if not results:
@@ -358,32 +347,6 @@ def _result_cells(results: dict) -> list[str]:
                   " + repr(_linkcal_error)) from _linkcal_error",
                   f"_linkcal_record_result({name!r}, _linkcal_value)"]
     return ["\n".join(lines)]
-
-
-def _kernel_manager_class(extra_env: dict, log_path: Path):
-    """A kernel manager that adds ``extra_env`` to the kernel's environment and sends its output to a log.
-
-    Thread-safe, unlike changing ``os.environ`` (Dask workers run tasks in threads).
-    """
-    from jupyter_client import AsyncKernelManager
-
-    class BatchKernelManager(AsyncKernelManager):
-        async def _async_pre_start_kernel(self, **kw):
-            kw["env"] = {**os.environ, **(kw.get("env") or {}), **extra_env}
-            self._linkcal_log = open(log_path, "ab")
-            kw.setdefault("stdout", self._linkcal_log)
-            kw.setdefault("stderr", self._linkcal_log)
-            return await super()._async_pre_start_kernel(**kw)
-
-        async def _async_post_start_kernel(self, **kw):
-            try:
-                await super()._async_post_start_kernel(**kw)
-            finally:
-                log = getattr(self, "_linkcal_log", None)
-                if log is not None:
-                    log.close()
-
-    return BatchKernelManager
 
 
 def _clear(folder: Path) -> None:
@@ -434,7 +397,7 @@ def execute_run(task: RunTask) -> dict:
     try:
         execute_chapter(task.chapter, folder / RUNNING_NOTEBOOK, task.parameters, cwd=task.cwd,
                         extra_cells=_result_cells(task.results),
-                        kernel_manager_class=_kernel_manager_class({RESULTS_ENV: str(recorded)},
+                        kernel_manager_class=logging_kernel_manager({RESULTS_ENV: str(recorded)},
                                                                    folder / KERNEL_LOG))
     except PapermillExecutionError as exc:
         if exc.ename == "KeyboardInterrupt":
@@ -457,7 +420,7 @@ def execute_run(task: RunTask) -> dict:
         "signature": {"chapter_sha1": chapter_sha1, "results": task.results},
         "traceback": trace,
     }
-    _write_json_atomic(folder / RESULTS_FILE, record)
+    write_json_atomic(folder / RESULTS_FILE, record)
     return record
 
 
@@ -511,7 +474,7 @@ def gather(spec: BatchSpec, runs_dir="runs"):
     columns = ["run_id", "status", "seconds"] + parameter_columns + list(result_columns) + ["error"]
     table = pd.DataFrame(rows, columns=columns)
     folder.mkdir(parents=True, exist_ok=True)
-    _write_atomic(folder / TABLE_FILE, table.to_csv(index=False))
+    write_text_atomic(folder / TABLE_FILE, table.to_csv(index=False))
     return table
 
 

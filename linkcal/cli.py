@@ -15,7 +15,7 @@ import numpy as np
 
 from . import calibration_cli, measurement_cli
 from . import selection_cli
-from . import batch_cli
+from . import batch_cli, scorecard_cli
 from .chainfile import load_chain
 from .data import load_model
 from .errors import InputError, LinkcalError
@@ -188,6 +188,7 @@ def build_parser() -> argparse.ArgumentParser:
     calibration_cli.register(sub)
     selection_cli.register(sub)
     batch_cli.register(sub)
+    scorecard_cli.register(sub)
     return parser
 
 

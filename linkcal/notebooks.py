@@ -18,10 +18,11 @@ from pathlib import Path
 import yaml
 
 from .errors import InputError
+from .files import write_json_atomic
 
 __all__ = ["ROOT", "BOOK_DIR", "GOLDEN_DIR", "ChapterParameter", "chapter_files", "read_chapter",
            "chapter_parameters", "check_parameter_values", "code_cells", "execute_chapter", "main",
-           "RESULTS_ENV", "record_result"]
+           "RESULTS_ENV", "record_result", "logging_kernel_manager"]
 
 ROOT = Path(__file__).resolve().parent.parent
 BOOK_DIR = ROOT / "book"
@@ -175,9 +176,35 @@ def record_result(name: str, value) -> None:
     except FileNotFoundError:
         recorded = {}
     recorded[name] = value
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    temporary.write_text(json.dumps(recorded, indent=1, allow_nan=False), encoding="utf-8")
-    os.replace(temporary, path)
+    write_json_atomic(path, recorded)
+
+
+def logging_kernel_manager(extra_env: dict, log_path):
+    """A kernel manager class that adds ``extra_env`` to the kernel's environment and sends what the
+    kernel process writes to stdout and stderr to ``log_path`` (for ``execute_chapter``'s
+    ``kernel_manager_class``).
+
+    Thread-safe, unlike changing ``os.environ`` (Dask workers run tasks in threads).
+    """
+    from jupyter_client import AsyncKernelManager
+
+    class BatchKernelManager(AsyncKernelManager):
+        async def _async_pre_start_kernel(self, **kw):
+            kw["env"] = {**os.environ, **(kw.get("env") or {}), **extra_env}
+            self._linkcal_log = open(log_path, "ab")
+            kw.setdefault("stdout", self._linkcal_log)
+            kw.setdefault("stderr", self._linkcal_log)
+            return await super()._async_pre_start_kernel(**kw)
+
+        async def _async_post_start_kernel(self, **kw):
+            try:
+                await super()._async_post_start_kernel(**kw)
+            finally:
+                log = getattr(self, "_linkcal_log", None)
+                if log is not None:
+                    log.close()
+
+    return BatchKernelManager
 
 
 def _strip_volatile_metadata(path: Path) -> None:

@@ -8,7 +8,8 @@ import numpy as np
 from . import fourbar
 from .chain import Chain
 
-__all__ = ["linkage_polylines", "draw_linkage", "draw_frame", "fourbar_world_points"]
+__all__ = ["linkage_polylines", "draw_linkage", "draw_frame", "fourbar_world_points", "VERDICT_COLOURS",
+           "draw_scorecard"]
 
 
 def fourbar_world_points(chain: Chain, q, p=None) -> np.ndarray | None:
@@ -81,3 +82,31 @@ def _equal_3d(ax, points: np.ndarray) -> None:
     ax.set_ylim(centre[1] - radius, centre[1] + radius)
     ax.set_zlim(centre[2] - radius, centre[2] + radius)
     ax.set_box_aspect((1, 1, 1))
+
+
+#: verdict colours of the scorecard figure (agreement green, difference red, no comparison grey)
+VERDICT_COLOURS = {"exact": "#1a7f37", "within tolerance": "#57ab5a", "within Monte Carlo error": "#8ddb8c",
+                   "differs": "#cf222e", "not comparable": "#afb8c1", "not reproduced": "#6e7781"}
+
+
+def draw_scorecard(summary, ax=None):
+    """Horizontal bars, one per thesis table, split by the verdicts of its cells.
+
+    ``summary`` is :func:`linkcal.scorecard.summary`'s table. Bars show the
+    share of the table's cells, so large and small tables read alike.
+    """
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7.0, 0.18 * len(summary) + 1.2))
+    labels = [f"Table {t}" for t in summary["table"]]
+    y = np.arange(len(summary))[::-1]
+    left = np.zeros(len(summary))
+    for verdict, colour in VERDICT_COLOURS.items():
+        share = summary[verdict].to_numpy(float) / summary["cells"].to_numpy(float)
+        if share.any():
+            ax.barh(y, share, left=left, color=colour, label=verdict, height=0.8)
+        left += share
+    ax.set_yticks(y, labels, fontsize=7)
+    ax.set_xlim(0, 1)
+    ax.set_xlabel("share of the table's cells")
+    ax.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=3, fontsize=7, frameon=False)
+    return ax

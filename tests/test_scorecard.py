@@ -1,0 +1,349 @@
+"""The reproduction scorecard: rules, records, staleness and verdicts."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from linkcal import scorecard
+from linkcal.data import load_thesis_table
+from linkcal.notebooks import BOOK_DIR, chapter_parameters
+from linkcal.scorecard import ChapterResults, Rule, ScorecardError
+
+STEM = "04_parameter_selection"
+
+
+@pytest.fixture
+def store(tmp_path, monkeypatch):
+    monkeypatch.setenv(scorecard.STORE_ENV, str(tmp_path / "store"))
+    return tmp_path / "store"
+
+
+def defaults(stem=STEM):
+    return {name: p.default for name, p in chapter_parameters(BOOK_DIR / f"{stem}.md").items()}
+
+
+def thesis_copy(table="table_4_1"):
+    return load_thesis_table(table)
+
+
+# --- rules -----------------------------------------------------------------------------------
+
+def test_exact_rule_on_numbers_and_labels():
+    assert Rule.exact().judge(18, 18)["verdict"] == "exact"
+    assert Rule.exact().judge(18, 19.0)["verdict"] == "differs"
+    assert Rule.exact().judge("18 4 7 6 2", " 18  4 7 6 2")["verdict"] == "exact"
+    assert Rule.exact().judge("d3", "a3")["verdict"] == "differs"
+    assert Rule.exact().judge(True, np.bool_(True))["verdict"] == "exact"
+    assert Rule.exact().judge("true", False)["verdict"] == "differs"
+
+
+def test_relative_rule_boundary_and_sign():
+    rule = Rule.relative(0.10)
+    judged = rule.judge(25.0, 27.4)
+    assert judged["verdict"] == "within tolerance"
+    assert judged["difference"] == pytest.approx(2.4)
+    assert judged["relative_difference"] == pytest.approx(0.096)
+    assert rule.judge(25.0, 22.4)["verdict"] == "differs"
+    assert rule.judge(-25.0, -27.4)["relative_difference"] == pytest.approx(-0.096)
+    # a thesis zero has no relative difference: only exact agreement counts
+    assert rule.judge(0.0, 1e-3)["verdict"] == "differs"
+    assert np.isnan(rule.judge(0.0, 1e-3)["relative_difference"])
+
+
+def test_absolute_rule():
+    assert Rule.absolute(0.05).judge(0.30, 0.34)["verdict"] == "within tolerance"
+    assert Rule.absolute(0.05).judge(0.30, 0.36)["verdict"] == "differs"
+
+
+def test_monte_carlo_rule_uses_the_stated_error():
+    judged = Rule.monte_carlo(2.0).judge(1.0, 1.3, 0.2)
+    assert judged["z"] == pytest.approx(1.5)
+    assert judged["verdict"] == "within Monte Carlo error"
+    assert Rule.monte_carlo(2.0).judge(1.0, 1.5, 0.2)["verdict"] == "differs"
+    with pytest.raises(ScorecardError):
+        Rule.monte_carlo(2.0).judge(1.0, 1.5, None)
+
+
+def test_missing_and_not_comparable():
+    assert Rule.exact().judge(3, None)["verdict"] == "not reproduced"
+    assert Rule.relative(0.1).judge(3, float("nan"))["verdict"] == "not reproduced"
+    assert Rule.not_comparable("hours on a 2009 PC").judge(3.5, 0.2)["verdict"] == "not comparable"
+    with pytest.raises(ValueError):
+        Rule.not_comparable("")
+    with pytest.raises(ValueError):
+        Rule("roughly")
+    with pytest.raises(ValueError):
+        Rule.relative(-0.1)
+
+
+@given(st.floats(-1e6, 1e6, allow_nan=False), st.floats(-1e6, 1e6, allow_nan=False),
+       st.floats(0.0, 2.0))
+def test_relative_verdict_matches_its_definition(thesis, here, tolerance):
+    verdict = Rule.relative(tolerance).judge(thesis, here)["verdict"]
+    if abs(here - thesis) <= 1e-9 * max(1.0, abs(thesis)):
+        assert verdict == "exact"
+    elif thesis != 0 and abs(here - thesis) <= tolerance * abs(thesis):
+        assert verdict == "within tolerance"
+    else:
+        assert verdict == "differs"
+
+
+# --- records ---------------------------------------------------------------------------------
+
+def test_record_is_written_only_with_default_parameters(store):
+    values = defaults()
+    recorder = ChapterResults(STEM, values)
+    assert recorder.defaults
+    path = recorder.record("table_4_1", thesis_copy(), "quantity", Rule.exact())
+    assert path == store / "table_4_1.json"
+    record = json.loads(path.read_text())
+    assert record["chapter"] == STEM and record["fingerprint"] == scorecard.fingerprint(STEM)
+    assert not list(store.glob(".*.tmp"))
+
+    changed = dict(values, seed=values["seed"] + 1)
+    path.unlink()
+    assert ChapterResults(STEM, changed).record("table_4_1", thesis_copy(), "quantity", Rule.exact()) is None
+    assert not path.exists()
+
+
+def test_record_rejects_layouts_that_do_not_match_the_thesis(store):
+    recorder = ChapterResults(STEM, defaults())
+    table = thesis_copy()
+    with pytest.raises(ScorecardError, match="key column"):
+        recorder.record("table_4_1", table, "method", Rule.exact())
+    with pytest.raises(ScorecardError, match="neither reproduced nor"):
+        recorder.record("table_4_1", table.drop(columns="method_3"), "quantity", Rule.exact())
+    with pytest.raises(ScorecardError, match="not among"):
+        recorder.record("table_4_1", table.assign(method_4=1), "quantity", Rule.exact())
+    with pytest.raises(ScorecardError, match="one to one"):
+        recorder.record("table_4_1", table.assign(quantity=["rank_J", "rank_J", "n_parameters"]), "quantity",
+                        Rule.exact())
+    with pytest.raises(ScorecardError, match="error frame"):
+        recorder.record("table_4_1", table, "quantity", Rule.monte_carlo())
+    with pytest.raises(ScorecardError, match="belongs to chapter"):
+        recorder.record("table_7_1", load_thesis_table("table_7_1"), "stage", Rule.exact())
+    assert not store.exists() or not list(store.iterdir())
+
+
+def test_dropped_column_may_be_declared_descriptive(store):
+    recorder = ChapterResults(STEM, defaults())
+    recorder.record("table_4_2", thesis_copy("table_4_2").drop(columns="method_3"), "quantity", Rule.exact(),
+                    descriptive=["method_3"])
+    cells = scorecard.score(scorecard.load_records())
+    assert set(cells["column"]) == {"method_1", "method_2"}
+
+
+# --- staleness and collection ----------------------------------------------------------------
+
+def test_missing_and_stale_records_are_found(store):
+    assert scorecard.stale_chapters({}, ["table_4_1"]) == {STEM: "no record of table_4_1"}
+    ChapterResults(STEM, defaults()).record("table_4_1", thesis_copy(), "quantity", Rule.exact())
+    records = scorecard.load_records()
+    assert scorecard.stale_chapters(records, ["table_4_1"]) == {}
+    records["table_4_1"]["fingerprint"] = "0" * 64
+    assert STEM in scorecard.stale_chapters(records, ["table_4_1"])
+    with pytest.raises(ScorecardError, match="no record of table_4_2"):
+        scorecard.collect(["table_4_1", "table_4_2"], execute=False)
+    fresh, executed = scorecard.collect(["table_4_1"], execute=False)
+    assert executed == {} and set(fresh) == {"table_4_1"}
+
+
+def test_fingerprint_follows_the_chapter_source(tmp_path, monkeypatch):
+    book = tmp_path / "book"
+    book.mkdir()
+    (book / "x.md").write_text("one")
+    monkeypatch.setattr(scorecard, "BOOK_DIR", book)
+    before = scorecard.fingerprint("x")
+    (book / "x.md").write_text("two")
+    assert scorecard.fingerprint("x") != before
+
+
+def test_every_thesis_table_has_a_chapter():
+    tables = scorecard.thesis_tables()
+    assert len(tables) == 4 + 24 + 13
+    assert tables[:5] == ["table_4_1", "table_4_2", "table_4_3", "table_4_4", "table_6_1"]
+    assert tables[-1] == "table_7_13"
+    assert {scorecard.chapter_of(t) for t in tables} == {"04_parameter_selection", "06_pose_selection",
+                                                         "07_calibration"}
+    for stem in {scorecard.chapter_of(t) for t in tables}:
+        source = (BOOK_DIR / f"{stem}.md").read_text()
+        assert "ChapterResults(" in source, f"{stem} records no thesis table"
+
+
+# --- scoring ---------------------------------------------------------------------------------
+
+def test_score_judges_every_thesis_cell_with_the_column_rule(store):
+    recorder = ChapterResults(STEM, defaults())
+    here = thesis_copy()
+    here.loc[here["quantity"] == "rank_J", "method_3"] += 1
+    recorder.record("table_4_1", here, "quantity", Rule.exact(),
+                    column_rules={"method_3": Rule.exact("step artefact")})
+    cells = scorecard.score(scorecard.load_records())
+    assert len(cells) == 3 * 3
+    differing = cells[cells["verdict"] != "exact"]
+    assert differing[["row", "column", "verdict", "reason", "difference"]].values.tolist() == [
+        ["rank_J", "method_3", "differs", "step artefact", 1.0]]
+    table = scorecard.summary(cells)
+    assert table.loc[0, "verdict"] == "differs in 1 of 9 compared cells"
+    assert table.loc[0, "exact"] == 8 and table.loc[0, "differs"] == 1
+
+
+def test_rows_the_chapter_leaves_out_are_not_reproduced(store):
+    recorder = ChapterResults(STEM, defaults())
+    recorder.record("table_4_3", thesis_copy("table_4_3").iloc[:1], "quantity", Rule.exact())
+    cells = scorecard.score(scorecard.load_records())
+    assert (cells["verdict"] == "not reproduced").sum() == 2 * 3
+    assert set(cells.loc[cells["verdict"] == "not reproduced", "reason"]) == {"no reason known"}
+
+
+def test_monte_carlo_record_round_trip(store):
+    recorder = ChapterResults("06_pose_selection", defaults("06_pose_selection"))
+    thesis = load_thesis_table("table_6_19")
+    here = thesis.copy()
+    here["initial_rms_mm"] = thesis["initial_rms_mm"] + 0.01
+    error = here.copy()
+    error[["initial_rms_mm", "final_rms_mm", "verification_rms_mm"]] = 0.004
+    recorder.record("table_6_19", here, "case", Rule.monte_carlo(2.0), error=error)
+    cells = scorecard.score(scorecard.load_records())
+    initial = cells[cells["column"] == "initial_rms_mm"]
+    assert np.allclose(initial["z"], 2.5) and set(initial["verdict"]) == {"differs"}
+    assert set(cells[cells["column"] != "initial_rms_mm"]["verdict"]) == {"exact"}
+
+
+def test_table_verdicts():
+    assert scorecard.table_verdict(["exact", "exact"]) == "exact"
+    assert scorecard.table_verdict(["exact", "within tolerance"]) == "within tolerance"
+    assert scorecard.table_verdict(["within Monte Carlo error", "within tolerance"]) == "within Monte Carlo error"
+    assert scorecard.table_verdict(["not comparable", "not reproduced"]) == "not comparable"
+    assert scorecard.table_verdict(["exact", "differs", "not comparable"]) == "differs in 1 of 2 compared cells"
+    assert scorecard.table_verdict(["exact", "not comparable"]) == "exact"
+    assert scorecard.table_verdict(["within tolerance", "not reproduced"]) == "within tolerance"
+
+
+def test_a_corrupt_record_names_the_file(store):
+    store.mkdir(parents=True)
+    (store / "table_4_1.json").write_text('{"table": ')
+    with pytest.raises(Exception, match="table_4_1.json"):
+        scorecard.load_records()
+
+
+def test_a_cell_rule_overrides_the_column_rule(store):
+    recorder = ChapterResults(STEM, defaults())
+    here = thesis_copy()
+    here["method_3"] += 1
+    recorder.record("table_4_1", here, "quantity", Rule.exact(),
+                    column_rules={"method_3": Rule.exact("step artefact")},
+                    cell_rules={("n_parameters", "method_3"): Rule.absolute(1.0)})
+    cells = scorecard.score(scorecard.load_records()).set_index(["row", "column"])
+    assert cells.loc[("n_parameters", "method_3"), "verdict"] == "within tolerance"
+    assert cells.loc[("rank_J", "method_3"), "verdict"] == "differs"
+    with pytest.raises(ScorecardError, match="cell rules name rows"):
+        recorder.record("table_4_1", here, "quantity", Rule.exact(), cell_rules={("rank", "method_3"): Rule.exact()})
+
+
+# --- command line and figure -----------------------------------------------------------------
+
+def test_cli_fails_cleanly_when_records_are_missing(store, capsys):
+    from linkcal.cli import main
+
+    assert main(["scorecard", "--no-execute"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("linkcal: error:") and "no record of table_4_1" in err and "\n" not in err.rstrip("\n")
+
+
+def test_cli_summary_from_records(store, monkeypatch, capsys, tmp_path):
+    from linkcal.cli import main
+
+    recorder = ChapterResults(STEM, defaults())
+    for n in (1, 2):
+        here = thesis_copy(f"table_4_{n}")
+        if n == 2:
+            here["method_3"] += 1
+        recorder.record(f"table_4_{n}", here, "quantity", Rule.exact(), column_rules={"method_3": Rule.exact("step")})
+    monkeypatch.setattr(scorecard, "thesis_tables", lambda: ["table_4_1", "table_4_2"])
+    figure, cells_file = tmp_path / "card.svg", tmp_path / "cells.csv"
+    assert main(["scorecard", "--no-execute", "--json", "--figure", str(figure), "--cells", str(cells_file)]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["tables"] == 2 and report["cells"] == 18
+    assert report["verdicts"]["exact"] == 15 and report["verdicts"]["differs"] == 3
+    assert [row["verdict"] for row in report["summary"]] == ["exact", "differs in 3 of 9 compared cells"]
+    assert figure.read_text().startswith("<?xml") and len(pd.read_csv(cells_file)) == 18
+
+
+def test_scorecard_bars_fill_each_table():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from linkcal.plotting import draw_scorecard
+
+    summary = pd.DataFrame({"table": ["4.1", "6.2"], "cells": [9, 20], "exact": [9, 2], "within tolerance": [0, 5],
+                            "within Monte Carlo error": [0, 0], "differs": [0, 3], "not comparable": [0, 10],
+                            "not reproduced": [0, 0]})
+    ax = draw_scorecard(summary)
+    widths = {}
+    for patch in ax.patches:
+        widths[round(patch.get_y(), 6)] = widths.get(round(patch.get_y(), 6), 0) + patch.get_width()
+    assert sorted(np.round(list(widths.values()), 12)) == [1.0, 1.0]
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["exact", "within tolerance", "differs",
+                                                                   "not comparable"]
+
+
+def test_a_monte_carlo_cell_without_a_standard_deviation_is_refused_at_record_time(store):
+    recorder = ChapterResults("06_pose_selection", defaults("06_pose_selection"))
+    here = load_thesis_table("table_6_19")
+    error = here.copy()
+    error[["initial_rms_mm", "final_rms_mm", "verification_rms_mm"]] = 0.01
+    error.loc[2, "verification_rms_mm"] = np.nan
+    with pytest.raises(ScorecardError, match="row 3, column verification_rms_mm"):
+        recorder.record("table_6_19", here, "case", Rule.monte_carlo(), error=error)
+    # the same cell judged by another rule needs no standard deviation
+    assert recorder.record("table_6_19", here, "case", Rule.monte_carlo(), error=error,
+                           cell_rules={(3, "verification_rms_mm"): Rule.relative(0.1)}) is not None
+
+
+def test_groups_add_up_to_the_summary():
+    summary = pd.DataFrame([{"table": t, "cells": 4, "exact": 1, "within tolerance": 1,
+                             "within Monte Carlo error": 0, "differs": 1, "not comparable": 1, "not reproduced": 0}
+                            for t in ("4.1", "6.15", "6.16", "7.8", "7.9")])
+    table = scorecard.grouped(summary)
+    assert table["cells"].tolist() == [4, 4, 4, 4, 4]
+    assert table["agree, of compared"].tolist() == ["67%"] * 5
+    # every thesis table falls in exactly one group
+    numbers = [tuple(int(x) for x in scorecard._table_number(t).split(".")) for t in scorecard.thesis_tables()]
+    for chapter, n in numbers:
+        assert sum(c == chapter and lo <= n <= hi for _, _, c, lo, hi in scorecard.GROUPS) == 1
+
+
+def test_collect_executes_only_the_chapters_whose_records_are_missing(store, monkeypatch, tmp_path):
+    calls = []
+
+    def fake_execute(chapter, output, cwd=None, kernel_manager_class=None, **kw):
+        calls.append(chapter.stem)
+        assert kernel_manager_class is not None  # the kernel's own output goes to a log
+        if chapter.stem == STEM:
+            ChapterResults(STEM, defaults()).record("table_4_1", thesis_copy(), "quantity", Rule.exact())
+
+    monkeypatch.setattr(scorecard, "execute_chapter", fake_execute)
+    records, executed = scorecard.collect(["table_4_1"], workdir=tmp_path / "work")
+    assert calls == [STEM] and executed == {STEM: "no record of table_4_1"} and set(records) == {"table_4_1"}
+    records, executed = scorecard.collect(["table_4_1"], workdir=tmp_path / "work")
+    assert calls == [STEM] and executed == {}
+    with pytest.raises(ScorecardError, match="after executing the chapters, still"):
+        scorecard.collect(["table_7_1"], workdir=tmp_path / "work")
+    assert calls == [STEM, "07_calibration"]
+
+
+def test_atomic_write_leaves_no_temporary_file_and_keeps_the_old_file_on_failure(tmp_path):
+    from linkcal.files import write_json_atomic, write_text_atomic
+
+    path = write_text_atomic(tmp_path / "sub" / "a.txt", "one")
+    assert path.read_text() == "one"
+    with pytest.raises(ValueError):
+        write_json_atomic(path, {"x": float("nan")})  # JSON has no NaN: refused before anything is written
+    with pytest.raises(TypeError):
+        write_text_atomic(path, b"bytes")  # fails while writing the temporary file
+    assert path.read_text() == "one" and sorted(p.name for p in path.parent.iterdir()) == ["a.txt"]
