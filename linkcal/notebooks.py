@@ -208,13 +208,15 @@ def logging_kernel_manager(extra_env: dict, log_path):
 
 
 def _strip_volatile_metadata(path: Path) -> None:
-    """Drop papermill timings so that regenerating unchanged goldens changes no bytes."""
+    """Drop papermill timings and its random cell id so that regenerating unchanged goldens changes no bytes."""
     import nbformat
 
     notebook = nbformat.read(path, as_version=4)
     for cell in notebook.cells:
         cell.metadata.pop("papermill", None)
         cell.metadata.pop("execution", None)
+        if INJECTED_TAG in cell.metadata.get("tags", []):
+            cell["id"] = INJECTED_TAG  # papermill draws a random id for the cell it adds
     notebook.metadata.pop("papermill", None)
     nbformat.write(notebook, path)
 
