@@ -97,7 +97,9 @@ def draw_scorecard(summary, ax=None):
     """
     if ax is None:
         _, ax = plt.subplots(figsize=(7.0, 0.18 * len(summary) + 1.2))
-    labels = [f"Table {t}" for t in summary["table"]]
+    from .scorecard import table_title
+
+    labels = [table_title(t) for t in summary["table"]]
     y = np.arange(len(summary))[::-1]
     left = np.zeros(len(summary))
     for verdict, colour in VERDICT_COLOURS.items():

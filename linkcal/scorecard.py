@@ -46,7 +46,7 @@ from .notebooks import BOOK_DIR, ROOT, chapter_parameters, execute_chapter, logg
 
 __all__ = ["STORE_ENV", "VERDICTS", "AGREEING", "Rule", "ChapterResults", "store_dir", "fingerprint",
            "thesis_tables", "chapter_of", "load_records", "stale_chapters", "collect", "score", "summary", "grouped",
-           "GROUPS",
+           "GROUPS", "table_key", "table_title", "describe_coverage",
            "ScorecardError"]
 
 STORE_ENV = "LINKCAL_REPRODUCTION_DIR"
@@ -61,6 +61,7 @@ _RELATIVE_EXACT = 1e-9
 #: the thesis's tables by what they rest on: (tables, evidence, chapter, first, last table number)
 GROUPS = (
     ("4.1-4.4", "ranks of the four models", 4, 1, 4),
+    ("5 (text)", "numbers of the measurement chapter, on the campaign", 5, 0, 0),
     ("6.1-6.15", "pose selection on measured poses (here the campaign)", 6, 1, 15),
     ("6.16-6.24", "the 2-DOF planar simulation", 6, 16, 24),
     ("7.1-7.8", "calibration on measured poses (here the campaign)", 7, 1, 8),
@@ -129,10 +130,10 @@ class Rule:
     def judge(self, thesis, here, error=None) -> dict:
         """Verdict, difference, relative difference and z of one cell."""
         out = {"difference": np.nan, "relative_difference": np.nan, "z": np.nan}
-        if _missing(here):
-            return out | {"verdict": "not reproduced"}
         if self.kind == "not_comparable":
             return out | {"verdict": "not comparable"}
+        if _missing(here):
+            return out | {"verdict": "not reproduced"}
         thesis_number, here_number = _number(thesis), _number(here)
         if thesis_number is None or here_number is None:
             same = _label(thesis) == _label(here)
@@ -217,8 +218,10 @@ def fingerprint(stem: str) -> str:
 
 
 def thesis_tables() -> list[str]:
-    """Every transcribed thesis table (``data/thesis/table_*.csv``), in thesis order."""
-    return sorted((p.stem for p in (DATA_DIR / "thesis").glob("table_*.csv")), key=_table_order)
+    """What the scorecard covers, in thesis order: every transcribed thesis table
+    (``data/thesis/table_*.csv``) and the numbers quoted in the text of chapter 5 (``text_5``)."""
+    names = [p.stem for p in (DATA_DIR / "thesis").glob("table_*.csv")] + ["text_5"]
+    return sorted(names, key=_table_order)
 
 
 def chapter_of(table: str) -> str:
@@ -433,11 +436,35 @@ def score(records: dict[str, dict]) -> pd.DataFrame:
 
 
 def _table_order(table: str) -> tuple:
-    return (table.startswith("text_"), *(int(x) for x in re.findall(r"\d+", table)))
+    numbers = [int(x) for x in re.findall(r"\d+", table)]
+    return (numbers[0], numbers[1] if len(numbers) > 1 else 0)
 
 
 def _table_number(table: str) -> str:
-    return ".".join(re.findall(r"\d+", table)) if table.startswith("table_") else table
+    """``table_6_10`` -> ``6.10``; ``text_5`` -> ``5 text``."""
+    numbers = re.findall(r"\d+", table)
+    return ".".join(numbers) if table.startswith("table_") else f"{numbers[0]} text"
+
+
+def table_key(label: str) -> tuple[int, int]:
+    """Sort key and thesis chapter of a scorecard label: ``6.10`` -> (6, 10), ``5 text`` -> (5, 0)."""
+    numbers = [int(x) for x in re.findall(r"\d+", label)]
+    return (numbers[0], numbers[1] if len(numbers) > 1 else 0)
+
+
+def describe_coverage(labels) -> str:
+    """``41 tables and the quoted numbers of chapter 5`` for a summary's ``table`` column."""
+    labels = list(labels)
+    texts = [label.split()[0] for label in labels if label.endswith(" text")]
+    out = f"{len(labels) - len(texts)} tables"
+    if texts:
+        out += " and the quoted numbers of chapter " + ", ".join(texts)
+    return out
+
+
+def table_title(label: str) -> str:
+    """``6.10`` -> ``Table 6.10``; ``5 text`` -> ``Chapter 5, text``."""
+    return f"Chapter {label.split()[0]}, text" if label.endswith(" text") else f"Table {label}"
 
 
 def table_verdict(verdicts) -> str:
@@ -478,7 +505,7 @@ def summary(cells: pd.DataFrame) -> pd.DataFrame:
 
 def grouped(summary_table: pd.DataFrame) -> pd.DataFrame:
     """:func:`summary` added up over :data:`GROUPS` (measured-data tables apart from simulations)."""
-    numbers = summary_table["table"].map(lambda t: tuple(int(x) for x in t.split(".")))
+    numbers = summary_table["table"].map(table_key)
     rows = []
     for tables, evidence, chapter, first, last in GROUPS:
         part = summary_table[[c == chapter and first <= n <= last for c, n in numbers]]

@@ -48,7 +48,7 @@ def _command_scorecard(args) -> int:
     else:
         with pd.option_context("display.width", 200, "display.max_rows", None):
             print(shown.to_string(index=False))
-    print(f"\n{len(table)} tables, {int(table['cells'].sum())} cells: " +
+    print(f"\n{scorecard.describe_coverage(table['table'])}, {int(table['cells'].sum())} cells: " +
           ", ".join(f"{n} {v}" for v, n in totals.items() if n))
     for stem, why in executed.items():
         print(f"(executed {stem}: {why})")

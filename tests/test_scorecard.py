@@ -72,6 +72,8 @@ def test_missing_and_not_comparable():
     assert Rule.exact().judge(3, None)["verdict"] == "not reproduced"
     assert Rule.relative(0.1).judge(3, float("nan"))["verdict"] == "not reproduced"
     assert Rule.not_comparable("hours on a 2009 PC").judge(3.5, 0.2)["verdict"] == "not comparable"
+    # a setting, not a result: not comparable whether or not a value is given
+    assert Rule.not_comparable("an input").judge(3.5, None)["verdict"] == "not comparable"
     with pytest.raises(ValueError):
         Rule.not_comparable("")
     with pytest.raises(ValueError):
@@ -164,14 +166,20 @@ def test_fingerprint_follows_the_chapter_source(tmp_path, monkeypatch):
 
 def test_every_thesis_table_has_a_chapter():
     tables = scorecard.thesis_tables()
-    assert len(tables) == 4 + 24 + 13
-    assert tables[:5] == ["table_4_1", "table_4_2", "table_4_3", "table_4_4", "table_6_1"]
-    assert tables[-1] == "table_7_13"
-    assert {scorecard.chapter_of(t) for t in tables} == {"04_parameter_selection", "06_pose_selection",
-                                                         "07_calibration"}
-    for stem in {scorecard.chapter_of(t) for t in tables}:
+    assert len(tables) == 4 + 1 + 24 + 13
+    assert tables[:6] == ["table_4_1", "table_4_2", "table_4_3", "table_4_4", "text_5", "table_6_1"]
+    assert tables[-1] == "table_7_13" and tables.index("table_6_10") == tables.index("table_6_9") + 1
+    stems = {scorecard.chapter_of(t) for t in tables}
+    assert stems == {"04_parameter_selection", "05_measurement", "06_pose_selection", "07_calibration"}
+    for stem in stems:
         source = (BOOK_DIR / f"{stem}.md").read_text()
         assert "ChapterResults(" in source, f"{stem} records no thesis table"
+
+
+def test_labels_and_titles():
+    assert [scorecard._table_number(t) for t in ("table_6_10", "text_5")] == ["6.10", "5 text"]
+    assert scorecard.table_title("6.10") == "Table 6.10" and scorecard.table_title("5 text") == "Chapter 5, text"
+    assert scorecard.table_key("6.10") == (6, 10) and scorecard.table_key("5 text") == (5, 0)
 
 
 # --- scoring ---------------------------------------------------------------------------------
@@ -308,12 +316,12 @@ def test_a_monte_carlo_cell_without_a_standard_deviation_is_refused_at_record_ti
 def test_groups_add_up_to_the_summary():
     summary = pd.DataFrame([{"table": t, "cells": 4, "exact": 1, "within tolerance": 1,
                              "within Monte Carlo error": 0, "differs": 1, "not comparable": 1, "not reproduced": 0}
-                            for t in ("4.1", "6.15", "6.16", "7.8", "7.9")])
+                            for t in ("4.1", "5 text", "6.15", "6.16", "7.8", "7.9")])
     table = scorecard.grouped(summary)
-    assert table["cells"].tolist() == [4, 4, 4, 4, 4]
-    assert table["agree, of compared"].tolist() == ["67%"] * 5
+    assert table["cells"].tolist() == [4, 4, 4, 4, 4, 4]
+    assert table["agree, of compared"].tolist() == ["67%"] * 6
     # every thesis table falls in exactly one group
-    numbers = [tuple(int(x) for x in scorecard._table_number(t).split(".")) for t in scorecard.thesis_tables()]
+    numbers = [scorecard.table_key(scorecard._table_number(t)) for t in scorecard.thesis_tables()]
     for chapter, n in numbers:
         assert sum(c == chapter and lo <= n <= hi for _, _, c, lo, hi in scorecard.GROUPS) == 1
 
@@ -347,3 +355,8 @@ def test_atomic_write_leaves_no_temporary_file_and_keeps_the_old_file_on_failure
     with pytest.raises(TypeError):
         write_text_atomic(path, b"bytes")  # fails while writing the temporary file
     assert path.read_text() == "one" and sorted(p.name for p in path.parent.iterdir()) == ["a.txt"]
+
+
+def test_coverage_is_described_in_words():
+    assert scorecard.describe_coverage(["4.1", "5 text", "6.1"]) == "2 tables and the quoted numbers of chapter 5"
+    assert scorecard.describe_coverage(["4.1", "4.2"]) == "2 tables"
