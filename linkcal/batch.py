@@ -271,7 +271,7 @@ def load_spec(path) -> BatchSpec:
         if not _is_scalar(value):
             raise error(f"{key!r} must be a single number, string or bool, got {value!r}", *keys)
         try:
-            check_parameter_values(chapter_path, {key: value})
+            check_parameter_values(chapter_path, {key: value}, declared)
         except InputError as exc:
             hint = ""
             if isinstance(value, str) and re.fullmatch(r"[-+]?\d+(\.\d*)?[eE][-+]?\d+", value):

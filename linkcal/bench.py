@@ -131,21 +131,22 @@ def _pose_selection(seed: int = 0, data_dir=None, quick: bool = False, planar_sc
     from pathlib import Path
 
     from . import selection
+    from .criteria import information_matrices
     from .data import DATA_DIR, load_thesis_table
+    from .jacobians import exact_jacobian
     from .measurement import prepare_poses
     from .planar import simulate_study, thesis_cases
-    from .selection_cli import pool_generator
 
     folder = Path(DATA_DIR / "campaign" / "set1" if data_dir is None else data_dir)
     records = []
     if (folder / "tracker.csv").exists():
         chain = load_model(1)
-        calibration, _, _ = prepare_poses(folder, model=1, seed=seed)
-        blocks = {}
+        calibration, _, _ = prepare_poses(folder, model=chain, seed=seed)
+        blocks = {}  # the naive baselines need the blocks themselves, the searches their information matrices
         for size in (20, 100):
-            pool = selection.draw_pool(len(calibration), size, pool_generator(seed, size))
-            blocks[size] = _free_jacobian(chain, calibration.q[pool])
-        information = {size: np.einsum("kri,krj->kij", b, b) for size, b in blocks.items()}
+            pool = selection.draw_pool(len(calibration), size, selection.pool_generator(seed, size))
+            blocks[size] = exact_jacobian(chain, calibration.q[pool])[..., chain.parameters.free]
+        information = {size: information_matrices(b) for size, b in blocks.items()}
 
         thesis = float(load_thesis_table("table_6_5")["computation_time_hours"].sum() * 3600)
         ours = _best(lambda: selection.exhaustive_search(information[20], 15, all_criteria=True), 3, 1)
@@ -196,13 +197,6 @@ def _pose_selection(seed: int = 0, data_dir=None, quick: bool = False, planar_sc
         "thesis: Table 6.16; baseline: one pool per case with scipy calibrations and stacked-SVD criteria, "
         f"scaled by the pools ({3 if quick else 10} random subsets per pool timed, scaled to the case's count)"))
     return records
-
-
-def _free_jacobian(chain, q) -> np.ndarray:
-    """Exact identification Jacobian blocks of the chain's free parameters, ``(N, 6, n_free)``."""
-    from .jacobians import exact_jacobian
-
-    return exact_jacobian(chain, q)[..., chain.parameters.free]
 
 
 def _naive_planar_pool(case, seed: int, subsets: int | None = None) -> float:

@@ -26,7 +26,7 @@ at the solution with the residual variance RSS / (m − n).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
@@ -36,6 +36,7 @@ from scipy.spatial.transform import Rotation
 from .chain import Chain
 from .errors import LinkcalError
 from .measurement import pose_error_components, pose_error_rms
+from .transforms import euler_zyx_from_transform
 from .units import DISPLAY_UNIT, to_display
 
 __all__ = ["OBJECTIVES", "DEFAULT_OBJECTIVE", "pose_residuals", "CalibrationResult", "calibrate",
@@ -53,36 +54,56 @@ class RankDeficientError(LinkcalError):
 
 def geodesic_errors(measured_tool2world, predicted_tool2world) -> np.ndarray:
     """``(N, 6)``: translation error (m) and rotation vector of ``R_m R_pᵀ`` (rad, world frame)."""
-    measured = np.asarray(measured_tool2world, dtype=float)
-    predicted = np.asarray(predicted_tool2world, dtype=float)
-    shape = measured.shape[:-2]
-    rotation = (Rotation.from_matrix(measured[..., :3, :3].reshape(-1, 3, 3))
-                * Rotation.from_matrix(predicted[..., :3, :3].reshape(-1, 3, 3)).inv()).as_rotvec()
-    return np.concatenate([(measured[..., :3, 3] - predicted[..., :3, 3]).reshape(-1, 3), rotation],
-                          axis=1).reshape(shape + (6,))
+    return _MeasuredPoses(measured_tool2world, "pose").residuals(np.asarray(predicted_tool2world, dtype=float))
 
 
 def pose_residuals(chain: Chain, q, measured_tool2world, p, objective: str = DEFAULT_OBJECTIVE) -> np.ndarray:
-    """Per-pose errors ``(N, 6)`` of the model with parameters ``p`` under ``objective``."""
-    predicted = chain.forward(q, p)
-    if objective == "thesis":
-        return pose_error_components(measured_tool2world, predicted)
-    if objective == "pose":
-        return geodesic_errors(measured_tool2world, predicted)
-    if objective == "position":
-        return np.asarray(measured_tool2world, dtype=float)[..., :3, 3] - predicted[..., :3, 3]
-    raise ValueError(f"unknown objective {objective!r}; use one of {', '.join(OBJECTIVES)}")
+    """Per-pose errors ``(N, 6)`` (``(N, 3)`` for ``position``) of the model with parameters ``p``."""
+    return _MeasuredPoses(measured_tool2world, objective).residuals(chain.forward(q, p))
 
 
-def _residual_jacobian(chain, q, measured, p, free_index, objective, step=JACOBIAN_STEP) -> np.ndarray:
+class _MeasuredPoses:
+    """The measured poses in the form ``objective`` compares them with predictions.
+
+    Converted once per calibration, not once per evaluation: the batched
+    Jacobian compares 2·k predictions of every pose with the same measurement.
+    """
+
+    def __init__(self, measured_tool2world, objective: str):
+        if objective not in OBJECTIVES:
+            raise ValueError(f"unknown objective {objective!r}; use one of {', '.join(OBJECTIVES)}")
+        measured = np.asarray(measured_tool2world, dtype=float)
+        self.objective = objective
+        self.measured = measured
+        if objective == "thesis":
+            self.euler = euler_zyx_from_transform(measured)
+        elif objective == "pose":
+            self.quaternion = Rotation.from_matrix(measured[..., :3, :3].reshape(-1, 3, 3)).as_quat()
+
+    def residuals(self, predicted: np.ndarray, repeats: int = 1) -> np.ndarray:
+        """Measured minus predicted for ``repeats`` stacked copies of the poses' predictions."""
+        def tiled(a):
+            return np.tile(a, (repeats,) + (1,) * (a.ndim - 1))
+
+        measured = tiled(self.measured)
+        if self.objective == "thesis":
+            return pose_error_components(measured, predicted, measured_euler=tiled(self.euler))
+        translation = measured[..., :3, 3] - predicted[..., :3, 3]
+        if self.objective == "position":
+            return translation
+        rotation = (Rotation.from_quat(tiled(self.quaternion))
+                    * Rotation.from_matrix(predicted[..., :3, :3].reshape(-1, 3, 3)).inv()).as_rotvec()
+        return np.concatenate([translation, rotation.reshape(predicted.shape[:-2] + (3,))], axis=-1)
+
+
+def _residual_jacobian(chain, q, measured: _MeasuredPoses, p, free_index, step=JACOBIAN_STEP) -> np.ndarray:
     """d(residuals)/d(free parameters), ``(N·rows, n_free)``, by central differences in one pass."""
     n, k = len(q), len(free_index)
     shifts = np.zeros((k, len(p)))
     shifts[np.arange(k), free_index] = step
     q_all = np.tile(q, (2 * k, 1))
     p_all = np.concatenate([np.repeat(p + shifts, n, axis=0), np.repeat(p - shifts, n, axis=0)])
-    measured_all = np.tile(measured, (2 * k, 1, 1))
-    errors = pose_residuals(chain, q_all, measured_all, p_all, objective).reshape(2, k, -1)
+    errors = measured.residuals(chain.forward(q_all, p_all), repeats=2 * k).reshape(2, k, -1)
     return ((errors[0] - errors[1]) / (2 * step)).T
 
 
@@ -145,8 +166,6 @@ class CalibrationResult:
     message: str
     rms_initial: tuple[float, float]
     rms_calibrated: tuple[float, float]
-    residual_variance: float
-    extra: dict = field(default_factory=dict)
 
     @property
     def free_names(self) -> list[str]:
@@ -217,11 +236,13 @@ def calibrate(chain: Chain, q, measured_tool2world, objective: str = DEFAULT_OBJ
         values[free_index] = x
         return values
 
+    reference = _MeasuredPoses(measured, objective)
+
     def residuals(x):
-        return pose_residuals(chain, q, measured, full(x), objective).ravel() / np.sqrt(n)
+        return reference.residuals(chain.forward(q, full(x))).ravel() / np.sqrt(n)
 
     def jacobian(x):
-        return _residual_jacobian(chain, q, measured, full(x), free_index, objective) / np.sqrt(n)
+        return _residual_jacobian(chain, q, reference, full(x), free_index) / np.sqrt(n)
 
     x0 = np.clip(start[free_index], lower + 1e-12 * (upper - lower), upper - 1e-12 * (upper - lower))
     timer = time.perf_counter()
@@ -243,9 +264,8 @@ def calibrate(chain: Chain, q, measured_tool2world, objective: str = DEFAULT_OBJ
                                       groups=groups)
     std = np.zeros(len(nominal))
     std[free_index] = np.sqrt(np.diag(covariance))
-    m, k = raw_jacobian.shape
     if objective == "position":
-        initial_rms = (float(np.sqrt(np.mean(pose_residuals(chain, q, measured, start, objective) ** 2))), 0.0)
+        initial_rms = (float(np.sqrt(np.mean(reference.residuals(chain.forward(q, start)) ** 2))), 0.0)
         final_rms = (float(np.sqrt(np.mean(raw_residuals**2))), 0.0)
     else:
         initial_rms = pose_error_rms(pose_error_components(measured, chain.forward(q, start)))
@@ -256,7 +276,6 @@ def calibrate(chain: Chain, q, measured_tool2world, objective: str = DEFAULT_OBJ
         cost_initial=initial_cost, cost_final=float(2 * solution.cost), n_evaluations=int(solution.nfev),
         seconds=seconds, success=bool(solution.success), message=str(solution.message),
         rms_initial=initial_rms, rms_calibrated=final_rms,
-        residual_variance=float(raw_residuals @ raw_residuals) / (m - k),
     )
 
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .cliargs import add_chain_arguments, chain_from_args
 from .errors import InputError
 
 __all__ = ["register"]
@@ -19,13 +20,11 @@ def _rms_dict(rms) -> dict:
 
 def _command_calibrate(args) -> int:
     from .calibration import calibrate
-    from .chainfile import load_chain
     from .chainwriter import write_chain
-    from .data import load_model
     from .identifiability import identifiability_report
     from .measurement import prepare_poses
 
-    chain = load_model(args.model) if args.chain is None else load_chain(args.chain)
+    chain = chain_from_args(args)
     if not 0 < args.split < 1:
         raise InputError(f"--split must lie strictly between 0 and 1, got {args.split}", "--split")
     if args.held == "auto":
@@ -40,7 +39,7 @@ def _command_calibrate(args) -> int:
     out = {
         "model": chain.name, "data": str(args.data), "objective": args.objective, "seed": args.seed,
         "split": args.split, "n_calibration": len(calibration_poses), "n_verification": len(verification_poses),
-        "held_constant": [n for n, h in zip(chain.parameters.names, chain.parameters.held) if h],
+        "held_constant": list(chain.parameters.held_names),
         "rms": {"initial": _rms_dict(result.rms_initial), "calibrated": _rms_dict(result.rms_calibrated),
                 "verification_initial": _rms_dict(verification_initial),
                 "verification": _rms_dict(verification)},
@@ -83,9 +82,8 @@ def register(subparsers) -> None:
                     "(thesis 7.1, 7.2) and report RMS errors and parameter changes with standard "
                     "deviations (lengths in mm, angles in degrees).",
     )
-    source = parser.add_mutually_exclusive_group(required=True)
-    source.add_argument("--model", type=int, choices=(1, 2, 3, 4), help="one of the thesis's four models")
-    source.add_argument("--chain", metavar="FILE", help="a chain YAML file (e.g. an earlier calibration)")
+    add_chain_arguments(parser, model_help="one of the thesis's four models",
+                        chain_help="a chain YAML file (e.g. an earlier calibration)")
     parser.add_argument("--data", required=True, type=Path, metavar="DIR", help="set folder with the raw logs")
     parser.add_argument("--split", type=float, default=0.7, help="fraction of poses used to calibrate (default 0.7)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random split (default 0)")

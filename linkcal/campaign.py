@@ -46,10 +46,11 @@ import yaml
 
 from . import __version__
 from .chain import Chain
-from .chainwriter import write_chain
+from .chainwriter import chain_text
 from .data import load_model
 from .encoders import JOINTS, COUNTS_PER_REVOLUTION, counts_from_angles
 from .errors import InputError
+from .files import write_text_atomic
 from .logs import (ENCODER_FILE, MISSING, OK, OUT_OF_VOLUME, TRACKER_FILE, EncoderLog, Recording, TrackerLog,
                    write_encoder_log, write_recording, write_tracker_log)
 from .tracker import (END_EFFECTOR_TOOL, REFERENCE_MARKERS, REFERENCE_TOOL, fit_rms,
@@ -980,8 +981,9 @@ def write_campaign(campaign: Campaign, out, command: str) -> list[Path]:
                       f"{abs(d) * 1e3:.4g} mm" if kind != ANGLE else
                       f"truth: nominal {'+' if d >= 0 else '-'} {abs(np.degrees(d)):.4g} deg")
                for name, kind, d in zip(chain.parameters.names, kinds, deviations) if d != 0}
-    if hasattr(chain, "joint_limits"):
-        chain = dataclasses.replace(chain, joint_limits=motion_limits(config.motion))
+    chain = dataclasses.replace(chain, joint_limits=motion_limits(config.motion))
+    truth = chain_text(chain, campaign.true_values, name="twin-truth", title="True linkage of the digital twin",
+                       sources=sources, header=_truth_header(command, campaign.seed))
     for recording in campaign.sets:
         folder = out / recording.name
         written.append(write_encoder_log(folder / ENCODER_FILE, recording.encoder_timestamp,
@@ -990,9 +992,7 @@ def write_campaign(campaign: Campaign, out, command: str) -> list[Path]:
                                          recording.tracker_frame, recording.tracker_tool, recording.quaternion,
                                          recording.translation, recording.rms_error, recording.status))
         written.append(write_recording(folder, recording.recording))
-        written.append(write_chain(chain, folder / TRUTH_FILE, campaign.true_values, name="twin-truth",
-                                   title="True linkage of the digital twin", sources=sources,
-                                   header=_truth_header(command, campaign.seed)))
+        written.append(write_text_atomic(folder / TRUTH_FILE, truth))
     for line in campaign.lines:
         folder = out / LINES_DIR / line.axis
         tools = np.full(len(line.frame), REFERENCE_TOOL, dtype=object)
@@ -1003,10 +1003,8 @@ def write_campaign(campaign: Campaign, out, command: str) -> list[Path]:
     header = ("# The synthetic measurement campaign of linkcal's digital twin (linkcal/campaign.py).\n"
               "# Regenerate it with the command below (from the repository root); the files come out\n"
               "# identical. The error sources and their units are documented in data/README.md.\n")
-    path = out / CAMPAIGN_FILE
-    path.write_text(header + yaml.safe_dump(doc, sort_keys=False, allow_unicode=True, width=100),
-                    encoding="utf-8")
-    written.append(path)
+    written.append(write_text_atomic(out / CAMPAIGN_FILE,
+                                     header + yaml.safe_dump(doc, sort_keys=False, allow_unicode=True, width=100)))
     return written
 
 

@@ -267,6 +267,6 @@ class Chain:
         """World positions of the tool's tracker markers, ``(N, n_markers, 3)``."""
         if not self.markers:
             raise ValueError(f"chain {self.name!r} defines no tracker markers")
-        points = np.stack(list(self.markers.values()))
-        tool2world = self.forward(q, p)
-        return np.einsum("nij,mj->nmi", tool2world[:, :3, :3], points) + tool2world[:, None, :3, 3]
+        from .tracker import markers_from_tool2world
+
+        return markers_from_tool2world(self.forward(q, p), np.stack(list(self.markers.values())))

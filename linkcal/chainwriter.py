@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .chain import LINK_KEYS, POSE6_KEYS, Chain, Term
+from .files import write_text_atomic
 from .units import ANGLE, LENGTH
 
 __all__ = ["chain_text", "write_chain"]
@@ -75,7 +76,7 @@ def chain_text(chain: Chain, values=None, name: str | None = None, title: str | 
         lines.append(f"title: {json.dumps(title or chain.title)}")
     lines += ["units: {length: mm, angle: deg}   # units of bare numbers below",
               f"joints: [{', '.join(chain.joints)}]"]
-    limits = getattr(chain, "joint_limits", {}) or {}
+    limits = chain.joint_limits
     if limits:
         kinds = {j: (ANGLE if chain.joint_kind(j) == "revolute" else LENGTH) for j in limits}
         entries = ", ".join(f"{j}: [{_quantity(lo, kinds[j])}, {_quantity(hi, kinds[j])}]"
@@ -112,7 +113,4 @@ def chain_text(chain: Chain, values=None, name: str | None = None, title: str | 
 
 def write_chain(chain: Chain, path, values=None, **options) -> Path:
     """Write ``chain`` (with nominal values ``values``, SI) to ``path``; see :func:`chain_text`."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(chain_text(chain, values, **options), encoding="utf-8")
-    return path
+    return write_text_atomic(path, chain_text(chain, values, **options))

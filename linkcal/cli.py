@@ -16,23 +16,11 @@ import numpy as np
 from . import calibration_cli, measurement_cli
 from . import selection_cli
 from . import batch_cli, scorecard_cli
-from .chainfile import load_chain
-from .data import load_model
+from .cliargs import add_chain_arguments, chain_from_args
 from .errors import InputError, LinkcalError
 from .transforms import euler_zyx_from_transform
 
 __all__ = ["main"]
-
-
-def _add_chain_arguments(parser: argparse.ArgumentParser) -> None:
-    source = parser.add_mutually_exclusive_group(required=True)
-    source.add_argument("--model", type=int, choices=(1, 2, 3, 4),
-                        help="one of the thesis's four models (thesis Table 3.2)")
-    source.add_argument("--chain", metavar="FILE", help="a chain YAML file (format: data/README.md)")
-
-
-def _chain_from_args(args):
-    return load_model(args.model) if args.chain is None else load_chain(args.chain)
 
 
 def _parse_joints(text: str, chain, degrees: bool) -> np.ndarray:
@@ -56,7 +44,7 @@ def _parse_joints(text: str, chain, degrees: bool) -> np.ndarray:
 
 
 def _command_pose(args) -> int:
-    chain = _chain_from_args(args)
+    chain = chain_from_args(args)
     q = _parse_joints(args.joints, chain, args.degrees)
     tool2world = chain.forward(q)[0]
     position_mm = tool2world[:3, 3] * 1e3
@@ -87,7 +75,7 @@ def _command_pose(args) -> int:
 def _command_rank(args) -> int:
     from .identifiability import identifiability_report
 
-    chain = _chain_from_args(args)
+    chain = chain_from_args(args)
     if args.poses < 1:
         raise InputError("--poses must be at least 1", "--poses")
     report = identifiability_report(chain, method=args.method, n_poses=args.poses, seed=args.seed,
@@ -140,7 +128,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Print the end-effector (tool) pose in the world (tracker) frame for one set of "
                     "joint values, with the model's nominal parameters.",
     )
-    _add_chain_arguments(pose)
+    add_chain_arguments(pose)
     pose.add_argument("--joints", required=True, metavar="Q1,Q2,...",
                       help="comma-separated joint values in the chain's joint order "
                            "(thesis models: J1,J2,J4,J5), radians unless --degrees")
@@ -155,7 +143,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "configurations within the chain's joint limits (thesis chapter 4) and report its "
                     "rank, the dependent parameter groups and a minimal set to hold constant.",
     )
-    _add_chain_arguments(rank)
+    add_chain_arguments(rank)
     rank.add_argument("--method", choices=("euler", "points", "numeric", "exact"), default="exact",
                       help="euler/points: thesis methods 1 and 2 (sympy); numeric: method 3 (forward-"
                            "difference differential transformation); exact: analytic (default)")

@@ -97,9 +97,9 @@ def singular_values_from_information(information) -> np.ndarray:
 
 
 def information_matrices(blocks) -> np.ndarray:
-    """Per-pose information matrices ``J_kᵀ J_k`` ``(N, n, n)`` from blocks ``(N, rows, n)``."""
+    """Per-pose information matrices ``J_kᵀ J_k`` ``(..., N, n, n)`` from blocks ``(..., N, rows, n)``."""
     blocks = np.asarray(blocks, dtype=float)
-    return np.einsum("kri,krj->kij", blocks, blocks)
+    return np.einsum("...ri,...rj->...ij", blocks, blocks)
 
 
 def criteria_from_information(information, m: int | None = None,

@@ -9,10 +9,25 @@ atomic on POSIX: after a crash the file is either the old one or the new one.
 from __future__ import annotations
 
 import json
+import math
 import os
 from pathlib import Path
 
-__all__ = ["write_text_atomic", "write_json_atomic"]
+__all__ = ["write_text_atomic", "write_json_atomic", "json_scalar"]
+
+
+def json_scalar(value):
+    """``value`` as a JSON scalar: numpy scalars unwrapped, NaN and infinities as None.
+
+    Raises TypeError for anything but a number, a string, a bool or None.
+    """
+    if hasattr(value, "item") and getattr(value, "shape", None) == ():
+        value = value.item()  # numpy scalar or 0-d array
+    if value is None or isinstance(value, (bool, int, str)):
+        return value
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    raise TypeError(f"not a number, a string, a bool or None: {type(value).__name__} {value!r}")
 
 
 def write_text_atomic(path, text: str) -> Path:

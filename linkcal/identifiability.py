@@ -45,7 +45,9 @@ def numerical_rank(matrix, rtol: float | None = DEFAULT_RTOL) -> int:
 
 def null_space(matrix, rtol: float = DEFAULT_RTOL) -> np.ndarray:
     """Orthonormal basis ``(n_columns, k)`` of the numerical null space."""
-    _, s, vt = np.linalg.svd(np.asarray(matrix, dtype=float), full_matrices=True)
+    matrix = np.asarray(matrix, dtype=float)
+    # a full V is needed only when there are fewer rows than columns; a full U never is
+    _, s, vt = np.linalg.svd(matrix, full_matrices=matrix.shape[0] < matrix.shape[1])
     rank = int(np.sum(s > s[0] * rtol)) if s.size else 0
     return vt[rank:].T
 
@@ -210,7 +212,7 @@ def identifiability_report(chain: Chain, method: str = "exact", n_poses: int = 1
     rank = numerical_rank(matrix, rtol)
     rank_normal = numerical_rank(matrix.T @ matrix, None)
     group_rtol = DEFAULT_RTOL if rtol is None else rtol
-    held_by_model = [n for n, h in zip(names, chain.parameters.held) if h]
+    held_by_model = list(chain.parameters.held_names)
     free = ~chain.parameters.held
     free_rank = numerical_rank(matrix[:, free], rtol) if free.any() else 0
     removal = removal_test(matrix, names, group_rtol)

@@ -29,14 +29,12 @@ import sympy as sp
 from . import fourbar, symbolic
 from .chain import Chain, Term
 from .transforms import invert_transform, rot_x, rot_y, rot_z, translation
-from .units import LENGTH
 
-__all__ = ["METHODS", "ROWS_PER_POSE", "TRANSLATION_ROWS", "exact_jacobian", "position_jacobian",
+__all__ = ["METHODS", "TRANSLATION_ROWS", "exact_jacobian", "position_jacobian", "positions_and_jacobian",
            "numeric_jacobian",
            "symbolic_jacobian", "pose_jacobian", "stack", "scale_lengths", "twist_from_differential"]
 
 METHODS = ("euler", "points", "numeric", "exact")
-ROWS_PER_POSE = {"euler": 6, "points": 9, "numeric": 6, "exact": 6}
 #: which rows of a per-pose block are translations (they change with the length unit)
 TRANSLATION_ROWS = {"euler": slice(0, 3), "points": slice(0, 9), "numeric": slice(0, 3), "exact": slice(0, 3)}
 
@@ -145,9 +143,14 @@ def exact_jacobian(chain: Chain, q, p=None) -> np.ndarray:
 def position_jacobian(chain: Chain, q, p=None) -> np.ndarray:
     """d(tool position in the world frame)/dp, ``(N, 3, P)``: the exact translation rows turned
     from the tool frame into the world frame (for position-only measurements)."""
+    return positions_and_jacobian(chain, q, p)[1]
+
+
+def positions_and_jacobian(chain: Chain, q, p=None) -> tuple[np.ndarray, np.ndarray]:
+    """Tool positions in the world frame ``(N, 3)`` and :func:`position_jacobian`, from one forward pass."""
     q = chain.check_joints(q)
     tool2world = chain.forward(q, p)
-    return tool2world[:, :3, :3] @ exact_jacobian(chain, q, p)[:, :3]
+    return tool2world[:, :3, 3], tool2world[:, :3, :3] @ exact_jacobian(chain, q, p)[:, :3]
 
 
 def numeric_jacobian(chain: Chain, q, p=None, step: float = 1e-6, scheme: str = "forward") -> np.ndarray:
@@ -246,8 +249,7 @@ def scale_lengths(blocks: np.ndarray, chain: Chain, length_scale: float, method:
     """
     scaled = np.array(blocks, dtype=float, copy=True)
     scaled[:, TRANSLATION_ROWS[method], :] *= length_scale
-    lengths = np.array([k == LENGTH for k in chain.parameters.kinds])
-    scaled[..., lengths] /= length_scale
+    scaled[..., chain.parameters.length_mask] /= length_scale
     return scaled
 
 

@@ -33,6 +33,7 @@ import yaml
 
 from .encoders import COUNTS_PER_REVOLUTION, JOINTS
 from .errors import InputError
+from .files import write_text_atomic
 from .tracker import END_EFFECTOR_TOOL, REFERENCE_TOOL
 
 __all__ = ["ENCODER_FILE", "TRACKER_FILE", "RECORDING_FILE", "ENCODER_COLUMNS", "TRACKER_COLUMNS",
@@ -384,11 +385,9 @@ def _format(values: np.ndarray, spec: str) -> np.ndarray:
 
 
 def _write_columns(path: Path, header, columns) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
     lines = [",".join(header)]
     lines += [",".join(row) for row in zip(*columns)]
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    return path
+    return write_text_atomic(path, "\n".join(lines) + "\n")
 
 
 def write_encoder_log(path, timestamp, sample, counts, joints=JOINTS) -> Path:
@@ -424,9 +423,6 @@ def write_tracker_log(path, timestamp, frame, tool, quaternion, translation, rms
 
 def write_recording(folder, recording: Recording) -> Path:
     """Write ``recording.yaml`` into a set folder."""
-    path = Path(folder) / RECORDING_FILE
-    path.parent.mkdir(parents=True, exist_ok=True)
     text = ("# Settings of this recording that the logs do not carry (format: data/README.md).\n"
             + yaml.safe_dump(recording.as_dict(), sort_keys=False))
-    path.write_text(text, encoding="utf-8")
-    return path
+    return write_text_atomic(Path(folder) / RECORDING_FILE, text)

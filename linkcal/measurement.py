@@ -305,16 +305,20 @@ def wrap_angle(angle) -> np.ndarray:
     return np.pi - np.mod(np.pi - np.asarray(angle, dtype=float), 2 * np.pi)
 
 
-def pose_error_components(measured_tool2world, predicted_tool2world) -> np.ndarray:
+def pose_error_components(measured_tool2world, predicted_tool2world, measured_euler=None) -> np.ndarray:
     """Measured minus predicted pose, ``(N, 6)``: ``[dx, dy, dz, drz, dry, drx]`` (thesis 5.2.2, 7.2).
 
     Translations in metres; rotations are the differences of the ZYX Euler
     angles (rad) wrapped to (−π, π], as the thesis compares poses.
+    ``measured_euler`` are the measured poses' angles when already known
+    (a calibration compares the same measurements many times).
     """
     measured = np.asarray(measured_tool2world, dtype=float)
     predicted = np.asarray(predicted_tool2world, dtype=float)
     translation = measured[..., :3, 3] - predicted[..., :3, 3]
-    rotation = wrap_angle(euler_zyx_from_transform(measured) - euler_zyx_from_transform(predicted))
+    if measured_euler is None:
+        measured_euler = euler_zyx_from_transform(measured)
+    rotation = wrap_angle(measured_euler - euler_zyx_from_transform(predicted))
     return np.concatenate([translation, rotation], axis=-1)
 
 
@@ -452,6 +456,17 @@ class MeasurementReport:
         return {"raw": len(self.raw), "after_indicator": int(self.result.passed_indicator.sum()),
                 "after_error_cutoffs": int(self.result.kept.sum()),
                 "calibration": len(self.calibration_index), "verification": len(self.verification_index)}
+
+    def resplit(self, seed: int) -> tuple[PoseSet, PoseSet]:
+        """The kept poses split again with another seed: ``(calibration, verification)``.
+
+        Pairing and filtering do not depend on the seed, so repeated random
+        splits need not redo them; ``resplit(s)`` gives the poses of
+        ``prepare_poses(..., seed=s)`` with the same other settings.
+        """
+        kept = np.flatnonzero(self.result.kept)
+        calibration, verification = split_poses(len(kept), np.random.default_rng(seed), self.calibration_fraction)
+        return self.raw.subset(kept[calibration]), self.raw.subset(kept[verification])
 
     def reason_counts(self) -> dict[str, int]:
         """Tracker-log rows per reason (the values sum to the number of rows)."""

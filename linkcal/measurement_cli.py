@@ -13,8 +13,7 @@ import textwrap
 from pathlib import Path
 
 from . import campaign as twin
-from .chainfile import load_chain
-from .data import load_model
+from .cliargs import add_chain_arguments, chain_from_args
 from .errors import InputError
 from .measurement import PAIRINGS, REASONS, prepare_poses
 
@@ -92,7 +91,7 @@ def _command_campaign(args) -> int:
 
 
 def _command_filter(args) -> int:
-    model = load_chain(args.chain) if args.chain else load_model(args.model)
+    model = chain_from_args(args)
     calibration, verification, report = prepare_poses(
         args.folder, model, args.seed, pairing=args.pairing, indicator_cutoff_mm=args.indicator_cutoff_mm,
         cutoff_factor=args.cutoff_factor, calibration_fraction=args.calibration_fraction,
@@ -162,10 +161,9 @@ def register(subparsers) -> None:
                     "and every tracker row by the reason it was or was not used.")
     filtering.add_argument("folder", type=Path, metavar="DIR",
                            help="a set folder holding encoders.csv and tracker.csv (e.g. data/campaign/set1)")
-    source = filtering.add_mutually_exclusive_group()
-    source.add_argument("--model", type=int, default=1, choices=(1, 2, 3, 4),
-                        help="thesis model whose nominal parameters give the errors (default 1)")
-    source.add_argument("--chain", metavar="FILE", help="a chain YAML file instead of a thesis model")
+    add_chain_arguments(filtering, default_model=1,
+                        model_help="thesis model whose nominal parameters give the errors (default 1)",
+                        chain_help="a chain YAML file instead of a thesis model")
     filtering.add_argument("--seed", type=int, default=0, help="seed of the random split (default 0)")
     filtering.add_argument("--pairing", choices=PAIRINGS, default="first",
                            help="'first': first sample and frame of each second (the thesis's); "

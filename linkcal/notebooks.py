@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import ast
 import json
-import math
 import os
 import sys
 from dataclasses import dataclass
@@ -18,7 +17,7 @@ from pathlib import Path
 import yaml
 
 from .errors import InputError
-from .files import write_json_atomic
+from .files import json_scalar, write_json_atomic
 
 __all__ = ["ROOT", "BOOK_DIR", "GOLDEN_DIR", "ChapterParameter", "chapter_files", "read_chapter",
            "chapter_parameters", "check_parameter_values", "code_cells", "execute_chapter", "main",
@@ -93,9 +92,12 @@ def chapter_parameters(path) -> dict[str, ChapterParameter]:
 _TYPES = {"int": int, "float": (int, float), "str": str, "bool": bool}
 
 
-def check_parameter_values(path, values: dict) -> None:
-    """Raise :class:`InputError` unless ``values`` are known parameters of the right types."""
-    declared = chapter_parameters(path)
+def check_parameter_values(path, values: dict, declared: dict | None = None) -> None:
+    """Raise :class:`InputError` unless ``values`` are known parameters of the right types.
+
+    ``declared`` is the chapter's :func:`chapter_parameters` when the caller has read them already.
+    """
+    declared = chapter_parameters(path) if declared is None else declared
     for name, value in values.items():
         if name not in declared:
             raise InputError(f"unknown parameter {name!r}; the chapter declares "
@@ -142,17 +144,6 @@ def execute_chapter(chapter, output, parameters: dict | None = None, cwd=None, p
 RESULTS_ENV = "LINKCAL_RESULTS"
 
 
-def _result_value(value):
-    """``value`` as a JSON scalar (numpy scalars unwrapped, non-finite floats as None), or TypeError."""
-    if hasattr(value, "item") and getattr(value, "shape", None) == ():
-        value = value.item()  # numpy scalar or 0-d array
-    if value is None or isinstance(value, (bool, int, str)):
-        return value
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    raise TypeError(f"record_result takes a number, a string, a bool or None, not {type(value).__name__}")
-
-
 def record_result(name: str, value) -> None:
     """Record one named result of a chapter for ``linkcal batch``; a no-op outside a batch run.
 
@@ -166,7 +157,7 @@ def record_result(name: str, value) -> None:
     """
     if not isinstance(name, str) or not name or name != name.strip() or "\n" in name:
         raise ValueError(f"record_result needs a non-empty one-line name, got {name!r}")
-    value = _result_value(value)
+    value = json_scalar(value)
     path = os.environ.get(RESULTS_ENV)
     if not path:
         return

@@ -63,6 +63,10 @@ class ParameterSet:
         return tuple(n for n, f in zip(self.names, self.free) if f)
 
     @property
+    def held_names(self) -> tuple[str, ...]:
+        return tuple(n for n, h in zip(self.names, self.held) if h)
+
+    @property
     def lower(self) -> np.ndarray:
         return self.nominal - self.bound
 

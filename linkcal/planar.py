@@ -165,13 +165,6 @@ class PlanarNoise:
         return cls(level, level, level)
 
 
-def _positions_and_jacobian(chain: Chain, q, p, axes):
-    """Positions ``(M, len(axes))`` and their Jacobian ``(M, len(axes), P)`` for per-row parameters."""
-    tool2world = chain.forward(q, p)
-    jacobian = tool2world[:, :3, :3] @ jacobians.exact_jacobian(chain, q, p)[:, :3]
-    return tool2world[:, axes, 3], jacobian[:, axes]
-
-
 def fit_positions(chain: Chain, q, measured, start, max_iterations: int = 200, tolerance: float = 1e-12,
                   axes=(0, 1)) -> tuple[np.ndarray, np.ndarray]:
     """Least-squares fits of many position-only problems at once (Levenberg-Marquardt, unbounded).
@@ -196,7 +189,8 @@ def fit_positions(chain: Chain, q, measured, start, max_iterations: int = 200, t
     def evaluate(index):
         rows = q[index].reshape(-1, q.shape[-1])
         p = np.repeat(values[index], k, axis=0)
-        predicted, jac = _positions_and_jacobian(chain, rows, p, axes)
+        predicted, jac = jacobians.positions_and_jacobian(chain, rows, p)
+        predicted, jac = predicted[:, axes], jac[:, axes]
         residual = measured[index].reshape(-1, len(axes)) - predicted
         return residual.reshape(len(index), -1), jac.reshape(len(index), -1, n_params)
 

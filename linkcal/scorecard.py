@@ -41,7 +41,7 @@ import pandas as pd
 
 from .data import DATA_DIR, load_thesis_table
 from .errors import InputError, LinkcalError
-from .files import write_json_atomic
+from .files import json_scalar, write_json_atomic
 from .notebooks import BOOK_DIR, ROOT, chapter_parameters, execute_chapter, logging_kernel_manager
 
 __all__ = ["STORE_ENV", "VERDICTS", "AGREEING", "Rule", "ChapterResults", "store_dir", "fingerprint",
@@ -150,8 +150,8 @@ class Rule:
             return out | {"verdict": "within tolerance"}
         if self.kind == "monte_carlo":
             error = _number(error)
-            if error is None or not error > 0:
-                raise ScorecardError("a monte_carlo rule needs a positive standard deviation for every cell")
+            if error is None or not (error > 0 and math.isfinite(error)):
+                raise ScorecardError(f"a monte_carlo rule needs a positive, finite standard deviation, got {error!r}")
             out["z"] = difference / error
             if abs(out["z"]) <= self.tolerance:
                 return out | {"verdict": "within Monte Carlo error"}
@@ -188,19 +188,6 @@ def _key(value) -> str:
     return " ".join(str(value).split())
 
 
-def _plain(value):
-    """A JSON value: numpy scalars unwrapped, NaN as None."""
-    if isinstance(value, (np.bool_, bool)):
-        return bool(value)
-    if isinstance(value, (np.integer,)):
-        return int(value)
-    if isinstance(value, (np.floating, float)):
-        return None if math.isnan(value) else float(value)
-    if value is None or isinstance(value, (int, str)):
-        return value
-    raise ScorecardError(f"cannot record a value of type {type(value).__name__}: {value!r}")
-
-
 def store_dir() -> Path:
     """Where records live: ``$LINKCAL_REPRODUCTION_DIR`` or ``_build/reproduction``."""
     return Path(os.environ.get(STORE_ENV) or ROOT / "_build" / "reproduction")
@@ -221,7 +208,7 @@ def thesis_tables() -> list[str]:
     """What the scorecard covers, in thesis order: every transcribed thesis table
     (``data/thesis/table_*.csv``) and the numbers quoted in the text of chapter 5 (``text_5``)."""
     names = [p.stem for p in (DATA_DIR / "thesis").glob("table_*.csv")] + ["text_5"]
-    return sorted(names, key=_table_order)
+    return sorted(names, key=table_key)
 
 
 def chapter_of(table: str) -> str:
@@ -272,7 +259,7 @@ class ChapterResults:
                               note)
         if not self.defaults:
             return None
-        record |= {"chapter": self.stem, "parameters": {k: _plain(v) for k, v in self.parameters.items()},
+        record |= {"chapter": self.stem, "parameters": {k: json_scalar(v) for k, v in self.parameters.items()},
                    "fingerprint": self._fingerprint}
         return write_json_atomic(store_dir() / f"{table}.json", record)
 
@@ -299,8 +286,8 @@ def build_record(table, reproduced, key, rule, column_rules, cell_rules, error, 
     if uncovered:
         raise ScorecardError(f"{table}: thesis columns {', '.join(uncovered)} are neither reproduced nor "
                              "declared descriptive")
-    thesis_keys = {tuple(_key(v) for v in row) for row in thesis[key].itertuples(index=False)}
-    here_keys = [tuple(_key(v) for v in row) for row in reproduced[key].itertuples(index=False)]
+    thesis_keys = {_row_key(tuple(row)) for row in thesis[key].itertuples(index=False)}
+    here_keys = [_row_key(tuple(row)) for row in reproduced[key].itertuples(index=False)]
     extra = [k for k in here_keys if k not in thesis_keys]
     if extra or len(set(here_keys)) != len(here_keys):
         raise ScorecardError(f"{table}: rows {extra or 'repeated'} do not match the thesis's rows one to one")
@@ -313,26 +300,18 @@ def build_record(table, reproduced, key, rule, column_rules, cell_rules, error, 
     kinds = {rule.kind} | {r.kind for r in (*column_rules.values(), *cell_rules.values())}
     if "monte_carlo" in kinds and error is None:
         raise ScorecardError(f"{table}: a monte_carlo rule needs the error frame")
-    if "monte_carlo" in kinds:
-        by_cell = {(_row_key(row), column): r for (row, column), r in cell_rules.items()}
-        for i, row_key in enumerate(here_keys):
-            for column in values:
-                chosen = by_cell.get((row_key, column)) or column_rules.get(column, rule)
-                value, sd = reproduced[column].iloc[i], _number(error[column].iloc[i])
-                if chosen.kind == "monte_carlo" and not _missing(value):
-                    if not (sd is not None and sd > 0 and math.isfinite(sd)):
-                        raise ScorecardError(f"{table}: row {' / '.join(row_key)}, column {column}: a monte_carlo "
-                                             f"rule needs a positive, finite standard deviation, got {sd!r}")
-    return {
+    record = {
         "table": table, "key": key, "rule": asdict(rule),
         "column_rules": {c: asdict(r) for c, r in column_rules.items()},
         "cell_rules": [{"row": list(_row_key(row)), "column": column, "rule": asdict(r)}
                        for (row, column), r in cell_rules.items()],
         "descriptive": descriptive, "note": note,
-        "values": [{c: _plain(v) for c, v in row.items()} for row in reproduced.to_dict("records")],
-        "error": None if error is None else [{c: _plain(v) for c, v in row.items()}
+        "values": [{c: json_scalar(v) for c, v in row.items()} for row in reproduced.to_dict("records")],
+        "error": None if error is None else [{c: json_scalar(v) for c, v in row.items()}
                                              for row in error.to_dict("records")],
     }
+    _score_record(table, record, thesis)  # every cell judged now, so that a bad record fails in its chapter
+    return record
 
 
 def load_records(folder=None) -> dict[str, dict]:
@@ -402,42 +381,39 @@ def collect(tables=None, execute: bool = True, workdir=None) -> tuple[dict[str, 
     return {t: records[t] for t in tables}, stale
 
 
-def _rule(data: dict) -> Rule:
-    return Rule(**data)
-
-
 def score(records: dict[str, dict]) -> pd.DataFrame:
     """One row per thesis cell: thesis value, reproduced value, difference, z, verdict, reason."""
-    rows = []
-    for table in sorted(records, key=_table_order):
-        record = records[table]
-        thesis = load_thesis_table(table)
-        key = record["key"]
-        default = _rule(record["rule"])
-        rules = {c: _rule(r) for c, r in record["column_rules"].items()}
-        cell_rules = {(tuple(c["row"]), c["column"]): _rule(c["rule"]) for c in record.get("cell_rules", [])}
-        here = {tuple(_key(row[k]) for k in key): (row, (record["error"] or [None] * len(record["values"]))[i])
-                for i, row in enumerate(record["values"])}
-        value_columns = [c for c in thesis.columns if c not in key and c not in record["descriptive"]]
-        for thesis_row in thesis.to_dict("records"):
-            row_key = tuple(_key(thesis_row[k]) for k in key)
-            values, errors = here.get(row_key, ({}, None))
-            for column in value_columns:
-                rule = cell_rules.get((row_key, column), rules.get(column, default))
-                value = values.get(column)
-                judged = rule.judge(thesis_row[column], value, (errors or {}).get(column))
-                verdict = judged["verdict"]
-                reason = "" if verdict in AGREEING else (rule.reason or "no reason known")
-                rows.append({"table": _table_number(table), "row": " / ".join(row_key), "column": column,
-                             "thesis": thesis_row[column], "here": value, **judged, "rule": rule.describe(),
-                             "reason": reason})
+    rows = [row for table in sorted(records, key=table_key)
+            for row in _score_record(table, records[table], load_thesis_table(table))]
     return pd.DataFrame(rows, columns=["table", "row", "column", "thesis", "here", "difference",
                                        "relative_difference", "z", "verdict", "rule", "reason"])
 
 
-def _table_order(table: str) -> tuple:
-    numbers = [int(x) for x in re.findall(r"\d+", table)]
-    return (numbers[0], numbers[1] if len(numbers) > 1 else 0)
+def _score_record(table: str, record: dict, thesis: pd.DataFrame) -> list[dict]:
+    """The judged cells of one record (rule precedence: cell, then column, then the table's)."""
+    key = record["key"]
+    default = Rule(**record["rule"])
+    column_rules = {c: Rule(**r) for c, r in record["column_rules"].items()}
+    cell_rules = {(tuple(c["row"]), c["column"]): Rule(**c["rule"]) for c in record["cell_rules"]}
+    errors = record["error"] or [{}] * len(record["values"])
+    here = {_row_key(tuple(row[k] for k in key)): (row, error) for row, error in zip(record["values"], errors)}
+    value_columns = [c for c in thesis.columns if c not in key and c not in record["descriptive"]]
+    rows = []
+    for thesis_row in thesis.to_dict("records"):
+        row_key = _row_key(tuple(thesis_row[k] for k in key))
+        values, row_errors = here.get(row_key, ({}, {}))
+        for column in value_columns:
+            rule = cell_rules.get((row_key, column), column_rules.get(column, default))
+            value = values.get(column)
+            try:
+                judged = rule.judge(thesis_row[column], value, row_errors.get(column))
+            except ScorecardError as exc:
+                raise ScorecardError(f"{table}: row {' / '.join(row_key)}, column {column}: {exc}") from None
+            reason = "" if judged["verdict"] in AGREEING else (rule.reason or "no reason known")
+            rows.append({"table": _table_number(table), "row": " / ".join(row_key), "column": column,
+                         "thesis": thesis_row[column], "here": value, **judged, "rule": rule.describe(),
+                         "reason": reason})
+    return rows
 
 
 def _table_number(table: str) -> str:
@@ -447,7 +423,8 @@ def _table_number(table: str) -> str:
 
 
 def table_key(label: str) -> tuple[int, int]:
-    """Sort key and thesis chapter of a scorecard label: ``6.10`` -> (6, 10), ``5 text`` -> (5, 0)."""
+    """Sort key and thesis chapter of a table, by file stem or label: ``table_6_10`` or ``6.10`` -> (6, 10),
+    ``text_5`` or ``5 text`` -> (5, 0)."""
     numbers = [int(x) for x in re.findall(r"\d+", label)]
     return (numbers[0], numbers[1] if len(numbers) > 1 else 0)
 

@@ -28,13 +28,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .criteria import (CRITERIA, check_convention, check_criterion, criteria_from_information,
-                       criteria_from_singular_values, criteria_of_subsets, singular_values_from_information)
+                       criteria_from_singular_values, criteria_of_subsets)
 from .errors import InputError
 
 __all__ = ["SEARCHES", "EXHAUSTIVE_LIMIT", "SelectionResult", "pool_rank", "elimination_search", "random_search",
            "exhaustive_search", "exchange_search", "relaxation_bound", "select", "naive_criterion",
            "naive_elimination_search", "naive_exhaustive_search", "subset_criterion",
-           "elimination_search_batch", "draw_pool", "pose_information", "evaluate_subset", "selection_trials"]
+           "elimination_search_batch", "pool_generator", "draw_pool", "pose_information", "evaluate_subset", "selection_trials"]
 
 SEARCHES = ("elimination", "random", "exhaustive", "exchange")
 #: the largest number of subsets :func:`exhaustive_search` agrees to enumerate
@@ -75,9 +75,16 @@ class SelectionResult:
 
 
 def pool_rank(information, rtol: float = 1e-9) -> int:
-    """Rank of the Jacobian of the whole pool (the m of the criteria): σ counts if σ > rtol·σmax."""
-    s = singular_values_from_information(np.asarray(information).sum(axis=0))
-    return int(np.sum(s > s.max() * rtol)) if s.max() > 0 else 0
+    """Rank of the Jacobian of the whole pool (the m of the criteria): σ counts if σ > tol·σmax.
+
+    The information matrix JᵀJ resolves σ only down to about √(n·eps)·σmax
+    (its eigenvalues σ² carry rounding of eps·σmax²), so the tolerance is
+    ``max(rtol, √(n·eps))``; below it a dependent column would count as rank.
+    """
+    total = np.asarray(information, dtype=float).sum(axis=0)
+    eigenvalues = np.linalg.eigvalsh(total)
+    floor = eigenvalues.max() * max(rtol**2, len(total) * np.finfo(float).eps)
+    return int(np.sum(eigenvalues > floor)) if eigenvalues.max() > 0 else 0
 
 
 def _check(information, keep: int, criterion: str, convention: str) -> tuple[np.ndarray, int]:
@@ -206,7 +213,7 @@ def exhaustive_search(information, keep: int, criterion: str = "O1", batch: int 
     seconds = time.perf_counter() - start
     first = criteria_from_information(information[:keep].sum(axis=0), m, convention)
     results = {c: _result("exhaustive", c, information, m, np.setdiff1d(np.arange(n), best[c][1]),
-                          seconds, count, convention, first_subset_value=float(first[c])) for c in wanted}
+                          seconds, evaluated, convention, first_subset_value=float(first[c])) for c in wanted}
     return results if all_criteria else results[criterion]
 
 
@@ -410,6 +417,15 @@ def elimination_search_batch(information, keep: int, criterion: str = "O1", m: i
 
 
 # ------------------------------------------------------------------ evaluation on measured poses
+def pool_generator(seed: int, pool_size: int) -> np.random.Generator:
+    """The generator of a pool of ``pool_size`` candidate poses: seeded ``(seed, pool_size)``.
+
+    The book's chapter 6 draws its pools of 20 and 100 the same way, so
+    ``linkcal select --seed S --pool N`` reproduces the chapter's pool.
+    """
+    return np.random.default_rng([seed, pool_size])
+
+
 def draw_pool(n_available: int, size: int, rng: np.random.Generator) -> np.ndarray:
     """``size`` distinct pose indices of ``n_available``, sorted: a pool of candidate poses."""
     if not 0 < size <= n_available:

@@ -16,30 +16,21 @@ from .criteria import CONVENTIONS, CRITERIA
 from .data import DATA_DIR, load_model
 from .errors import InputError
 
-__all__ = ["register", "pool_generator"]
-
-
-def pool_generator(seed: int, pool_size: int) -> np.random.Generator:
-    """The generator of a pool of ``pool_size`` candidate poses: seeded ``(seed, pool_size)``.
-
-    The book's chapter 6 draws its pools of 20 and 100 the same way, so
-    ``linkcal select --seed S --pool N`` reproduces the chapter's pool.
-    """
-    return np.random.default_rng([seed, pool_size])
+__all__ = ["register"]
 
 
 def _command_select(args) -> int:
     from .measurement import prepare_poses
-    from .selection import draw_pool, pose_information, select
+    from .selection import draw_pool, pool_generator, pose_information, select
 
     if args.iterations < 1:
         raise InputError("--iterations must be at least 1", "--iterations")
-    chain = load_model(args.model)
-    calibration, _, _ = prepare_poses(args.data, model=args.model, seed=args.seed)
-    rng = pool_generator(args.seed, args.pool)
-    pool = draw_pool(len(calibration), args.pool, rng)
     if not 0 < args.keep <= args.pool:
         raise InputError(f"cannot keep {args.keep} of a pool of {args.pool} poses", "--keep")
+    chain = load_model(args.model)
+    calibration, _, _ = prepare_poses(args.data, model=chain, seed=args.seed)
+    rng = pool_generator(args.seed, args.pool)
+    pool = draw_pool(len(calibration), args.pool, rng)
     information = pose_information(chain, calibration.q[pool])
     result = select(information, args.keep, args.criterion, args.search, args.iterations, rng, args.convention)
     out = result.as_dict() | {"model": chain.name, "data": str(args.data), "seed": args.seed, "pool": args.pool,

@@ -102,7 +102,7 @@ def test_a_good_spec_gives_every_combination_with_readable_stable_ids(tmp_path):
     assert runs[0].parameters == {"scale": 2.5, "seed": 0, "fail": False}
     assert runs[0].run_id.startswith("seed=0,fail=false-")
     assert len({r.run_id for r in runs}) == 4
-    assert run_id({"seed": 0}, {"seed": 0}) == run_id({"seed": 0}, {"seed": 0})
+    assert run_id({"seed": 0}, {"seed": 0}) == "seed=0-843f5ee4"  # stable across processes and versions
     # a fixed value is part of the id, so changing it never reuses old runs
     assert run_id({"seed": 0}, {"seed": 0, "scale": 1.0}) != run_id({"seed": 0}, {"seed": 0, "scale": 2.0})
     assert run_id({"label": "a/b c"}, {"label": "a/b c"}).startswith("label=a_b_c-")

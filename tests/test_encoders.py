@@ -19,7 +19,8 @@ def test_gains_follow_from_encoders_quadrature_and_gears():
 def test_one_revolution_of_counts_is_two_pi():
     counts = np.array([list(COUNTS_PER_REVOLUTION[j] for j in JOINTS)])
     np.testing.assert_allclose(angles_from_counts(counts), 2 * np.pi, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(resolution(), 2 * np.pi / counts_per_revolution())
+    # the restored gains of thesis eq. 5.1-5.4, written out
+    np.testing.assert_allclose(resolution(), 2 * np.pi / np.array([1_072_000, 1_072_000, 6_400, 800]))
 
 
 @settings(max_examples=50, deadline=None)

@@ -197,3 +197,13 @@ def test_in_memory_logs_give_the_same_poses_as_the_files():
     _, _, files = prepare_poses(SET1, 1, 0)
     assert memory.counts == files.counts
     np.testing.assert_allclose(memory.raw.tool2world, files.raw.tool2world, atol=1e-7)  # CSV precision
+
+
+def test_resplit_gives_the_poses_of_a_fresh_run_with_that_seed(set1):
+    _, _, report = set1
+    calibration, verification = report.resplit(7)
+    fresh_calibration, fresh_verification, _ = prepare_poses(SET1, model=1, seed=7)
+    for ours, fresh in ((calibration, fresh_calibration), (verification, fresh_verification)):
+        np.testing.assert_array_equal(ours.q, fresh.q)
+        np.testing.assert_array_equal(ours.tool2world, fresh.tool2world)
+    assert not np.array_equal(calibration.q, set1[0].q)  # another seed, another split

@@ -302,12 +302,19 @@ def test_scorecard_bars_fill_each_table():
 
 def test_a_monte_carlo_cell_without_a_standard_deviation_is_refused_at_record_time(store):
     recorder = ChapterResults("06_pose_selection", defaults("06_pose_selection"))
+    columns = ["initial_rms_mm", "final_rms_mm", "verification_rms_mm"]
     here = load_thesis_table("table_6_19")
+    here[columns] += 0.001
     error = here.copy()
-    error[["initial_rms_mm", "final_rms_mm", "verification_rms_mm"]] = 0.01
+    error[columns] = 0.01
     error.loc[2, "verification_rms_mm"] = np.nan
     with pytest.raises(ScorecardError, match="row 3, column verification_rms_mm"):
         recorder.record("table_6_19", here, "case", Rule.monte_carlo(), error=error)
+    assert not (scorecard.store_dir() / "table_6_19.json").exists()
+    # an exact value needs no standard deviation to be judged
+    here.loc[2, "verification_rms_mm"] -= 0.001
+    assert recorder.record("table_6_19", here, "case", Rule.monte_carlo(), error=error) is not None
+    here.loc[2, "verification_rms_mm"] += 0.001
     # the same cell judged by another rule needs no standard deviation
     assert recorder.record("table_6_19", here, "case", Rule.monte_carlo(), error=error,
                            cell_rules={(3, "verification_rms_mm"): Rule.relative(0.1)}) is not None

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from linkcal import cli
+from linkcal import cli, selection
 from linkcal.criteria import CRITERIA, information_matrices
 from linkcal.data import DATA_DIR
 from linkcal.errors import InputError
@@ -164,3 +164,15 @@ def test_cli_select_json(capsys):
     assert out["criterion_final"] >= 0 and out["evaluations"] == math.comb(12, 3)
     assert cli.main(["select", "--model", "1", "--data", str(SET1), "--pool", "12", "--keep", "13"]) == 2
     assert "cannot keep" in capsys.readouterr().err
+
+
+def test_pool_rank_does_not_count_rounding_as_rank():
+    """A generic dependent column (not a duplicate): the rank of the stacked J, not n."""
+    from linkcal.identifiability import numerical_rank
+
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        n, poses = rng.integers(4, 24), rng.integers(5, 40)
+        blocks = rng.normal(size=(poses, 6, n)) * rng.uniform(0.01, 100, n)
+        blocks[..., -1] = blocks[..., :-1] @ rng.normal(size=n - 1)
+        assert selection.pool_rank(information_matrices(blocks)) == numerical_rank(blocks.reshape(-1, n)) == n - 1
