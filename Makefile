@@ -5,9 +5,14 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
 
-.PHONY: all install book book-check check test golden bench clean
+.PHONY: all install book book-check check test suite golden bench clean
 
 CHROMIUM := /usr/bin/chromium
+
+# pytest-xdist workers; --dist loadfile keeps each test file (so each golden notebook, whose
+# cells share one kernel) on one worker. PYTEST_WORKERS=0 runs in this process, for debugging.
+PYTEST_WORKERS ?= 2
+PYTEST_PARALLEL := -n $(PYTEST_WORKERS) --dist loadfile
 
 all: test
 
@@ -41,13 +46,18 @@ book-check: book
 # The inner loop: unit and property tests without kernels, notebooks or the book (tests marked
 # `slow` start Jupyter kernels or subprocess pipelines; make test runs them).
 check: $(STAMP)
-	$(BIN)/python -m pytest -q -m "not slow" --ignore=tests/golden tests
+	$(BIN)/python -m pytest -q $(PYTEST_PARALLEL) -m "not slow" --ignore=tests/golden tests
 
-# Unit and property tests, golden-notebook drift checks, nbval on tests/golden, then the book
-# built and checked in a browser.
+# Everything, on both cores at once: the suite (unit, property, fuzz, batch, golden-notebook drift
+# checks and nbval on tests/golden) beside the book's build and browser check. The two share no
+# output folder: the suite writes only to temporary folders, the book to _build. Either failing
+# fails the target; Ctrl-C stops both (make passes it to its whole process group).
 test: $(STAMP)
-	$(BIN)/python -m pytest --nbval-lax --nbval-sanitize-with tests/nbval_sanitize.cfg tests
-	$(MAKE) book-check
+	$(MAKE) --no-print-directory -j2 --output-sync=line suite book-check
+
+# The suite alone (what `make test` runs beside the book).
+suite: $(STAMP)
+	$(BIN)/python -m pytest $(PYTEST_PARALLEL) --nbval-lax --nbval-sanitize-with tests/nbval_sanitize.cfg tests
 
 # Re-execute the golden notebooks from the chapters with the small CI parameters.
 golden: $(STAMP)

@@ -257,3 +257,113 @@ def test_bad_campaign_configurations_are_one_line_errors(tmp_path, capsys, text,
     assert main(["campaign", "--out", str(tmp_path / "out"), "--config", str(path)]) == 2
     err = capsys.readouterr().err.strip()
     assert fragment in err and "\n" not in err and str(path) in err
+
+
+# ------------------------------------------------------------------ link compliance (issue 13)
+def _compliance_lab(config, seed=7):
+    """The lab of a campaign without sets or lines (its true linkage, tracker field and compliance)."""
+    config = dataclasses.replace(config, lines=dataclasses.replace(config.lines, enabled=False))
+    return twin.simulate_campaign(config, seed, sets=[]).lab
+
+
+def _turn_and_shift(lab, config, q):
+    """Rotation vector (end-effector frame) and pivot shift (world) of the deflected poses against the rigid ones."""
+    from scipy.spatial.transform import Rotation
+
+    rigid = lab.chain.forward(q, lab.true_values)
+    bent = lab.true_poses(config, q)
+    turn = Rotation.from_matrix(np.swapaxes(rigid[:, :3, :3], 1, 2) @ bent[:, :3, :3]).as_rotvec()
+    pivot = np.array(config.link_compliance.pivot_mm) * 1e-3
+    shift = (bent[:, :3, 3] + bent[:, :3, :3] @ pivot) - (rigid[:, :3, 3] + rigid[:, :3, :3] @ pivot)
+    return turn, shift
+
+
+def test_link_compliance_off_leaves_the_rigid_poses_and_every_other_source_unchanged():
+    on = twin.simulate_campaign(SHORT, 8, sets=["a"])
+    off = twin.simulate_campaign(SHORT.with_sources(off=["link_compliance"]), 8, sets=["a"])
+    a, b = on.sets[0], off.sets[0]
+    ee = b.tracker_tool == "end_effector"
+    np.testing.assert_allclose(b.tool2world_true[ee], off.chain.forward(b.q_true_tracker[ee], off.true_values),
+                               atol=1e-15)
+    assert off.lab.compliance is None
+    # the other sources draw the same: encoders, frames read, reference tool, tracker field, mounting
+    assert np.array_equal(a.counts, b.counts) and np.array_equal(a.tracker_frame, b.tracker_frame)
+    np.testing.assert_array_equal(a.translation[~ee], b.translation[~ee])
+    np.testing.assert_array_equal(on.lab.field.amplitude, off.lab.field.amplitude)
+    np.testing.assert_array_equal(on.lab.end_effector_true_markers, off.lab.end_effector_true_markers)
+    np.testing.assert_array_equal(a.kind, b.kind)
+    # and on, the end effector's true poses differ by a rotation of about a degree
+    angle = np.linalg.norm(_turn_and_shift(on.lab, SHORT, a.q_true_tracker[ee])[0], axis=1)
+    assert 0.2 < np.degrees(np.sqrt(np.mean(angle ** 2))) < 10
+
+
+def test_link_compliance_turns_about_its_pivot_in_proportion_to_its_scale():
+    config = dataclasses.replace(SHORT, link_compliance=dataclasses.replace(SHORT.link_compliance,
+                                                                           pivot_mm=(40.0, -25.0, 90.0)))
+    double = config.with_sources(scales={"link_compliance": 2.0})
+    q = np.radians(np.random.default_rng(1).uniform(-30, 30, size=(200, 4)))
+    turn, shift = _turn_and_shift(_compliance_lab(config), config, q)
+    turn2, shift2 = _turn_and_shift(_compliance_lab(double), double, q)
+    np.testing.assert_allclose(turn2, 2 * turn, atol=1e-12)  # the rotation vector is linear in the scale
+    np.testing.assert_allclose(shift, 0, atol=1e-15)  # the pivot stays where it was
+    np.testing.assert_allclose(shift2, 0, atol=1e-15)
+
+
+def test_link_compliance_has_its_own_stream():
+    """Its field depends on the seed and its own settings only, not on whether other sources are on."""
+    alone = _compliance_lab(SHORT.with_sources(only=["link_compliance"]))
+    full = _compliance_lab(SHORT)
+    for name in ("wavevector", "phase", "amplitude"):
+        np.testing.assert_array_equal(getattr(alone.compliance, name), getattr(full.compliance, name))
+    assert not np.array_equal(_compliance_lab(SHORT, seed=8).compliance.phase, full.compliance.phase)
+
+
+def test_link_compliance_rms_is_the_plane_wave_sum_of_its_configuration():
+    """Over configurations spread across many wavelengths the RMS rotation is sqrt(Σ|a|²/2) = rms_deg."""
+    lab = _compliance_lab(SHORT)
+    compliance = lab.compliance
+    rms_deg = SHORT.link_compliance.rms_deg
+    np.testing.assert_allclose(np.sqrt(np.sum(compliance.amplitude ** 2) / 2), np.radians(rms_deg), rtol=1e-12)
+    q = np.random.default_rng(2).uniform(-20, 20, size=(40000, 4))  # rad: many wavelengths of 20-80 deg
+    turn, _ = _turn_and_shift(lab, SHORT, q)
+    rms = np.degrees(np.sqrt(np.mean(np.sum(turn ** 2, axis=1))))
+    assert rms == pytest.approx(rms_deg, rel=0.05)
+    # the field itself: a sum of cosines of the configuration's phase along each wave
+    manual = np.cos(q[:5] @ compliance.wavevector.T + compliance.phase) @ compliance.amplitude
+    np.testing.assert_allclose(turn[:5], manual, atol=1e-12)
+
+
+def test_deflection_is_a_rotation_about_the_pivot():
+    """A constant field of 2° about the end-effector's x axis, pivot 100 mm along its y axis."""
+    field = twin.VolumetricField(np.zeros((1, 4)), np.zeros(1), np.array([[np.radians(2.0), 0.0, 0.0]]))
+    compliance = dataclasses.replace(SHORT.link_compliance, pivot_mm=(0.0, 100.0, 0.0))
+    pose = np.eye(4)[None].copy()
+    pose[0, :3, 3] = [1.0, 2.0, 3.0]
+    bent = twin.deflect(compliance, field, np.zeros((1, 4)), pose)[0]
+    c, s = np.cos(np.radians(2.0)), np.sin(np.radians(2.0))
+    np.testing.assert_allclose(bent[:3, :3], [[1, 0, 0], [0, c, -s], [0, s, c]], atol=1e-15)
+    # the frame origin, 100 mm from the pivot along -y, swings on a circle about the pivot's x axis
+    np.testing.assert_allclose(bent[:3, 3], [1.0, 2.0 + 0.1 - 0.1 * c, 3.0 - 0.1 * s], atol=1e-15)
+
+
+def test_committed_campaign_poses_and_residuals_are_the_thesis_in_magnitude():
+    """Pool conditioning of Table 6.10 and model 1's residuals after calibration (Table 7.1), set1."""
+    from linkcal.calibration.fit import calibrate
+    from linkcal.selection import search as selection
+    from linkcal.selection.criteria import criteria_from_information
+
+    chain = load_model(1)
+    calibration, verification, _ = prepare_poses(COMMITTED / "set1", chain, seed=0)
+    pool = selection.draw_pool(len(calibration), 100, selection.pool_generator(0, 100))
+    information = selection.pose_information(chain, calibration.q[pool])
+    criteria = criteria_from_information(information.sum(0), selection.pool_rank(information), "thesis")
+    thesis = load_thesis_table("table_6_10").set_index("criterion")["full_set_100_value"]
+    for criterion in ("O1", "O3", "O5"):
+        assert 0.5 < criteria[criterion] / thesis[criterion] < 2, criterion
+    result = calibrate(chain, calibration.q, calibration.tool2world, objective="thesis")
+    table = load_thesis_table("table_7_1").set_index("stage")
+    translation, rotation = result.rms_calibrated
+    assert translation * 1e3 == pytest.approx(table.loc["calibrated", "translation_rms_mm"], rel=0.15)
+    assert np.degrees(rotation) == pytest.approx(table.loc["calibrated", "rotation_rms_deg"], rel=0.15)
+    translation, rotation = result.rms(verification.q, verification.tool2world)
+    assert np.degrees(rotation) == pytest.approx(table.loc["verification", "rotation_rms_deg"], rel=0.25)

@@ -159,6 +159,27 @@ def test_subset_keeps_every_field():
         PoseSet(poses.q, poses.tool2world, np.zeros(5))  # the old positional order is refused, not misread
 
 
+
+def test_concatenate_is_the_inverse_of_splitting_by_subset():
+    poses = measured(STANFORD, n=5)
+    poses = PoseSet(poses.q, poses.tool2world, poses.joints, ids=poses.ids, line=np.arange(5) + 2,
+                    source="a.csv", prismatic=("q3",))
+    first, second = poses.subset([0, 1]), poses.subset([2, 3, 4])
+    second = PoseSet(second.q, second.tool2world, second.joints, ids=second.ids, source="b.csv",
+                     prismatic=("q3",))  # no line numbers: the joined set has none
+    joined = first.concatenate(second)
+    np.testing.assert_array_equal(joined.q, poses.q)
+    np.testing.assert_array_equal(joined.tool2world, poses.tool2world)
+    assert joined.ids == poses.ids and joined.line is None and joined.source == "a.csv + b.csv"
+    assert first.concatenate(poses.subset([2, 3, 4])).line.tolist() == [2, 3, 4, 5, 6]
+    positions = PoseSet(second.q, second.tool2world, second.joints, measurement="position",
+                        prismatic=("q3",))
+    with pytest.raises(ValueError, match="measures pose but .* measures position"):
+        first.concatenate(positions)
+    other_chain = PoseSet(second.q[:, :2], second.tool2world, ("a", "b"))
+    with pytest.raises(ValueError, match="has joints a, b"):
+        first.concatenate(other_chain)
+
 # ------------------------------------------------------------------ malformed tables
 HEADER = "id,q1_deg,q2_deg,x_mm,y_mm,z_mm,qw,qx,qy,qz"
 ROWS = ["a,10,20,1000,500,0,1,0,0,0", "b,-10,5,900,600,0,0.5,0.5,0.5,0.5", "c,0,0,2000,0,0,0,0,0,1"]

@@ -187,7 +187,8 @@ def test_fingerprint_follows_the_chapter_source(tmp_path, monkeypatch):
 
 def test_every_thesis_table_has_a_chapter():
     tables = scorecard.thesis_tables()
-    assert len(tables) == 4 + 1 + 24 + 1 + 13
+    assert len(tables) == 4 + 1 + 24 + 1 + 13 + 1  # tables, chapter 5's text, 6, 7's text, 7, the ratios of 6
+    assert tables.index("ratios_6") == tables.index("table_6_15") + 1 == tables.index("table_6_16") - 1
     assert tables[:6] == ["table_4_1", "table_4_2", "table_4_3", "table_4_4", "text_5", "table_6_1"]
     assert tables.index("text_7") == tables.index("table_6_24") + 1 == tables.index("table_7_1") - 1
     assert tables[-1] == "table_7_13" and tables.index("table_6_10") == tables.index("table_6_9") + 1
@@ -202,6 +203,13 @@ def test_labels_and_titles():
     assert [scorecard._table_number(t) for t in ("table_6_10", "text_5")] == ["6.10", "5 text"]
     assert scorecard.table_title("6.10") == "Table 6.10" and scorecard.table_title("5 text") == "Chapter 5, text"
     assert scorecard.table_key("6.10") == (6, 10) and scorecard.table_key("5 text") == (5, 0)
+    assert scorecard._table_number("ratios_6") == "6 ratios" and scorecard.chapter_of("ratios_6") == "06_pose_selection"
+    assert scorecard.table_key("6 ratios") == scorecard.table_key("ratios_6") == (6, 15)
+    assert scorecard.table_title("6 ratios") == "Ratios of Tables 6.1-6.13"
+    from linkcal.thesis.models import DERIVED_TABLES
+
+    for stem in DERIVED_TABLES:  # every derived table has a place among the groups and a title
+        assert scorecard._table_number(stem) in scorecard.DERIVED_PLACES.keys() & scorecard.DERIVED_TITLES.keys()
 
 
 # --- scoring ---------------------------------------------------------------------------------
@@ -389,3 +397,106 @@ def test_atomic_write_leaves_no_temporary_file_and_keeps_the_old_file_on_failure
 def test_coverage_is_described_in_words():
     assert scorecard.describe_coverage(["4.1", "5 text", "6.1"]) == "2 tables and the quoted numbers of chapter 5"
     assert scorecard.describe_coverage(["4.1", "4.2"]) == "2 tables"
+    assert (scorecard.describe_coverage(["4.1", "5 text", "6.1", "6 ratios", "7 text"])
+            == "2 tables, 1 table derived from them and the quoted numbers of chapter 5, 7")
+
+
+# --- the derived table of chapter 6's ratios -------------------------------------------------
+
+def transcribed(table):
+    """A thesis table read straight from its CSV file, not through the loader."""
+    from linkcal.thesis.models import DATA_DIR
+
+    return pd.read_csv(DATA_DIR / "thesis" / f"{table}.csv", comment="#").set_index("criterion")
+
+
+def test_ratios_are_computed_from_the_transcribed_cells():
+    ratios = load_thesis_table("ratios_6").set_index(["criterion", "pool"])
+    assert list(ratios.columns) == ["random_over_pool", "elimination_over_random", "random10_over_random",
+                                    "random100_over_random", "exhaustive_over_random"]
+    assert len(ratios) == 10
+    # cells typed from Tables 6.1-6.5 and 6.10-6.13
+    assert ratios.loc[("O1", 20), "random_over_pool"] == pytest.approx(0.4863 / 0.6531)
+    assert ratios.loc[("O2", 20), "elimination_over_random"] == pytest.approx(1.079e-4 / 6.459e-5)
+    assert ratios.loc[("O4", 20), "exhaustive_over_random"] == pytest.approx(9.033e-7 / 4.914e-7)
+    assert ratios.loc[("O3", 100), "random10_over_random"] == pytest.approx(3.194e-2 / 2.481e-2)
+    assert ratios.loc[("O1", 100), "random100_over_random"] == pytest.approx(1.722 / 1.530)
+    # the pool's O5 of 100 is Table 6.10's 4.008E-02, not the 4.008E-04 Table 6.11 misprints
+    assert ratios.loc[("O5", 100), "random_over_pool"] == pytest.approx(2.008e-2 / 4.008e-2)
+    assert transcribed("table_6_11").loc["O5", "initial_value"] == pytest.approx(4.008e-4)
+    # no exhaustive search of 50 of 100 in the thesis
+    assert ratios.xs(100, level="pool")["exhaustive_over_random"].isna().all()
+    assert not ratios.xs(20, level="pool").isna().any().any()
+    # every cell against the CSV files
+    for pool, (baseline, elimination, random_10, random_100) in {
+            20: ("table_6_1", "table_6_2", "table_6_3", "table_6_4"),
+            100: ("table_6_10", "table_6_11", "table_6_12", "table_6_13")}.items():
+        base = transcribed(baseline)
+        average = base.iloc[:, 1]
+        assert base.columns[1].endswith("_average")
+        part = ratios.xs(pool, level="pool")
+        assert np.allclose(part["random_over_pool"], average / base.iloc[:, 0], rtol=1e-12)
+        assert np.allclose(part["elimination_over_random"], transcribed(elimination)["final_value"] / average)
+        assert np.allclose(part["random10_over_random"], transcribed(random_10)["average"] / average)
+        assert np.allclose(part["random100_over_random"], transcribed(random_100)["average"] / average)
+
+
+def test_ratio_errors_propagate_the_random_draws():
+    from linkcal.thesis.models import thesis_pool_ratios
+
+    errors = thesis_pool_ratios()[1].set_index(["criterion", "pool"])
+    root = np.sqrt(10)
+    # the pool is fixed: only the random subsets' average is uncertain
+    assert errors.loc[("O1", 20), "random_over_pool"] == pytest.approx(2.796e-2 / root / 0.6531)
+    # the elimination's final value is fixed too
+    assert errors.loc[("O2", 100), "elimination_over_random"] == pytest.approx(
+        1.756e-4 / 9.630e-5 * 1.238e-5 / root / 9.630e-5)
+    # two independent averages: relative errors add in quadrature
+    assert errors.loc[("O1", 20), "random10_over_random"] == pytest.approx(
+        0.5178 / 0.4863 * np.hypot(2.796e-2 / 0.4863, 1.107e-2 / 0.5178) / root)
+
+
+def test_the_stricter_of_the_two_rules_judges_each_ratio():
+    thesis = pd.DataFrame({"criterion": ["O1", "O2"], "pool": [20, 20], "random_over_pool": [1.0, 1.0]})
+    error = thesis.assign(random_over_pool=[0.05, 0.2])
+    rules = scorecard.stricter_rules(thesis, error, ["criterion", "pool"], 0.25, 2.0, "twin")
+    # 2 × 0.05 is narrower than 25 % of 1.0; 2 × 0.2 is wider
+    assert rules[(("O1", 20), "random_over_pool")] == Rule.monte_carlo(2.0, "twin")
+    assert rules[(("O2", 20), "random_over_pool")] == Rule.relative(0.25, "twin")
+    assert rules[(("O1", 20), "random_over_pool")].judge(1.0, 1.15, 0.05)["verdict"] == "differs"
+    assert rules[(("O2", 20), "random_over_pool")].judge(1.0, 1.3, 0.2)["verdict"] == "differs"
+    assert rules[(("O2", 20), "random_over_pool")].judge(1.0, 1.2, 0.2)["verdict"] == "within tolerance"
+
+
+def test_a_ratio_record_is_judged_where_the_thesis_has_a_value(store):
+    from linkcal.thesis.models import thesis_pool_ratios
+
+    recorder = ChapterResults("06_pose_selection", defaults("06_pose_selection"))
+    thesis, errors = thesis_pool_ratios()
+    here = thesis.copy()
+    here.loc[0, "random_over_pool"] *= 1.5  # O1 of 20: half as much again as the thesis's 0.745
+    recorder.record("ratios_6", here, ["criterion", "pool"], Rule.relative(0.25, "twin"), error=errors)
+    cells = scorecard.score(scorecard.load_records())
+    # 10 rows of 5 ratios, less the exhaustive search of 100 the thesis did not run: not a cell at all
+    assert len(cells) == 45 and not ((cells["row"].str.endswith("/ 100")) &
+                                     (cells["column"] == "exhaustive_over_random")).any()
+    assert cells.set_index(["row", "column"]).loc[("O1 / 20", "random_over_pool"), "verdict"] == "differs"
+    assert (cells["verdict"] == "exact").sum() == 44
+    groups = scorecard.grouped(scorecard.summary(cells)).set_index("tables")
+    assert groups.loc["6.1-6.15", "cells"] == 45 and groups.loc["6.1-6.15", "differs"] == 1
+
+
+def test_a_bad_ratio_record_fails_in_its_chapter(store):
+    from linkcal.thesis.models import thesis_pool_ratios
+
+    recorder = ChapterResults("06_pose_selection", defaults("06_pose_selection"))
+    thesis, errors = thesis_pool_ratios()
+    with pytest.raises(ScorecardError, match="one to one"):
+        recorder.record("ratios_6", thesis.assign(pool=50), ["criterion", "pool"], Rule.relative(0.25))
+    with pytest.raises(ScorecardError, match="key column"):
+        recorder.record("ratios_6", thesis.drop(columns="pool"), ["criterion", "pool"], Rule.relative(0.25))
+    with pytest.raises(ScorecardError, match="error frame"):
+        recorder.record("ratios_6", thesis, ["criterion", "pool"], Rule.monte_carlo())
+    with pytest.raises(ScorecardError, match="belongs to chapter"):
+        ChapterResults(STEM, defaults()).record("ratios_6", thesis, ["criterion", "pool"], Rule.exact())
+    assert not store.exists() or not list(store.iterdir())

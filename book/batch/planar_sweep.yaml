@@ -15,6 +15,7 @@ parameters:                       # fixed for every run: the chapter's quick set
   twin_pools: 2
   twin_subsets: 2
   quick_bench: true
+  full_scaling: false
 grid:                             # 3 x 4 = 12 runs
   planar_noise: [0.05, 0.1, 0.2]
   seed: [0, 1, 2, 3]

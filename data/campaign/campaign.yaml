@@ -14,17 +14,17 @@ config:
     duration_s: 448.0
     centre_deg:
       J1: 0.0
-      J2: 0.0
+      J2: 8.0
       J4: 0.0
       pitch: 0.0
     half_range_deg:
       J1: 28.0
-      J2: 30.0
+      J2: 37.0
       J4: 35.0
     pitch_half_range_deg: 40.0
     period_s:
-    - 40.0
-    - 240.0
+    - 55.0
+    - 330.0
     components: 6
   encoders:
     rate_hz: 100.0
@@ -90,7 +90,7 @@ config:
       J1: 0.28
       J2: -1.3
       J4: -1.3
-      J5: -2.9
+      J5: -1.65
   quantisation:
     enabled: true
     scale: 1.0
@@ -166,3 +166,15 @@ config:
     clock_offset_s: -0.3
     latency_s: 0.04
     latency_jitter_s: 0.005
+  link_compliance:
+    enabled: true
+    scale: 1.0
+    rms_deg: 2.3
+    wavelength_deg:
+    - 20.0
+    - 80.0
+    waves: 40
+    pivot_mm:
+    - 0.0
+    - 0.0
+    - 0.0

@@ -7,7 +7,9 @@ written only when the chapter runs with its default parameters, and stamped
 with a fingerprint of the chapter, the package and ``data/``. Chapter 8 reads
 the store (:func:`collect`), re-executes any chapter whose records are missing
 or stale, and judges every cell of every table (:func:`score`) under the rule
-the chapter stated with it (:class:`Rule`).
+the chapter stated with it (:class:`Rule`). Besides the transcribed tables it
+judges tables computed from them (:data:`linkcal.thesis.models.DERIVED_TABLES`,
+such as the ratios of Tables 6.1-6.13), whose thesis values are never typed.
 
 Verdicts, per cell:
 
@@ -41,14 +43,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from linkcal.thesis.models import DATA_DIR, load_thesis_table
+from linkcal.thesis.models import DATA_DIR, DERIVED_TABLES, load_thesis_table
 from linkcal.errors import InputError, LinkcalError
 from linkcal.files import json_scalar, write_json_atomic
 from linkcal.book.notebooks import BOOK_DIR, ROOT, chapter_parameters, execute_chapter, logging_kernel_manager
 
 __all__ = ["STORE_ENV", "VERDICTS", "AGREEING", "Rule", "ChapterResults", "store_dir", "fingerprint",
            "thesis_tables", "chapter_of", "load_records", "stale_chapters", "collect", "score", "summary", "grouped",
-           "GROUPS", "table_key", "table_title", "describe_coverage",
+           "GROUPS", "table_key", "table_title", "describe_coverage", "stricter_rules",
            "ScorecardError"]
 
 STORE_ENV = "LINKCAL_REPRODUCTION_DIR"
@@ -70,6 +72,11 @@ GROUPS = (
     ("7.9-7.13", "simulated calibration with known error sources", 7, 9, 13),
     ("7 (text)", "numbers of the simulated calibration's text (7.3)", 7, 0, 0),
 )
+#: where each derived table (:data:`linkcal.thesis.models.DERIVED_TABLES`) sorts and groups, by label: with the
+#: tables it is computed from, after the last of its group
+DERIVED_PLACES = {"6 ratios": (6, 15)}
+#: titles of the derived tables, by label
+DERIVED_TITLES = {"6 ratios": "Ratios of Tables 6.1-6.13"}
 
 
 class ScorecardError(LinkcalError):
@@ -231,16 +238,23 @@ def fingerprint(stem: str) -> str:
 
 def thesis_tables() -> list[str]:
     """What the scorecard covers, in thesis order: every transcribed thesis table
-    (``data/thesis/table_*.csv``) and the numbers quoted in the text of chapters 5 and 7
-    (``text_*.csv``)."""
+    (``data/thesis/table_*.csv``), the numbers quoted in the text of chapters 5 and 7
+    (``text_*.csv``) and the tables derived from them (``ratios_6``, after Table 6.15)."""
     names = [p.stem for p in (DATA_DIR / "thesis").glob("table_*.csv")]
     names += [p.stem for p in (DATA_DIR / "thesis").glob("text_*.csv")]
-    return sorted(names, key=table_key)
+    names += list(DERIVED_TABLES)
+    return sorted(names, key=_order)
+
+
+def _order(table: str) -> tuple:
+    """Sort key of a file stem or label: thesis order, a derived table after the table it shares a place with."""
+    label = _table_number(table) if "_" in table else table
+    return (*table_key(label), label in DERIVED_PLACES)
 
 
 def chapter_of(table: str) -> str:
     """The book chapter that recomputes ``table`` (``table_6_3`` -> ``06_pose_selection``)."""
-    match = re.match(r"(?:table|text)_(\d+)", table)
+    match = re.match(r"(?:table|text|ratios)_(\d+)", table)
     if not match or match.group(1) not in CHAPTERS:
         raise ScorecardError(f"no chapter recomputes {table!r}")
     return CHAPTERS[match.group(1)]
@@ -261,6 +275,8 @@ class ChapterResults:
         self.parameters = {name: namespace.get(name) for name in declared}
         self.defaults = all(self.parameters[name] == p.default for name, p in declared.items())
         self._fingerprint = fingerprint(stem) if self.defaults else None
+        #: the frames recorded so far, by table (also with non-default parameters), for derived tables
+        self.recorded: dict[str, pd.DataFrame] = {}
 
     def record(self, table: str, reproduced: pd.DataFrame, key, rule: Rule, *, column_rules=None,
                cell_rules=None, error: pd.DataFrame | None = None, descriptive=(), note: str = "") -> Path | None:
@@ -284,6 +300,7 @@ class ChapterResults:
         cell_rules = dict(cell_rules or {})
         record = build_record(table, reproduced, key, rule, column_rules, cell_rules, error, list(descriptive),
                               note)
+        self.recorded[table] = reproduced.copy()
         if not self.defaults:
             return None
         record |= {"chapter": self.stem, "parameters": {k: json_scalar(v) for k, v in self.parameters.items()},
@@ -410,14 +427,18 @@ def collect(tables=None, execute: bool = True, workdir=None) -> tuple[dict[str, 
 
 def score(records: dict[str, dict]) -> pd.DataFrame:
     """One row per thesis cell: thesis value, reproduced value, difference, z, verdict, reason."""
-    rows = [row for table in sorted(records, key=table_key)
+    rows = [row for table in sorted(records, key=_order)
             for row in _score_record(table, records[table], load_thesis_table(table))]
     return pd.DataFrame(rows, columns=["table", "row", "column", "thesis", "here", "difference",
                                        "relative_difference", "z", "verdict", "rule", "reason"])
 
 
 def _score_record(table: str, record: dict, thesis: pd.DataFrame) -> list[dict]:
-    """The judged cells of one record (rule precedence: cell, then column, then the table's)."""
+    """The judged cells of one record (rule precedence: cell, then column, then the table's).
+
+    A derived table has no cell where its thesis value is NaN (a search the thesis did not run
+    for that pool): such a cell is not judged at all, rather than "not reproduced".
+    """
     key = record["key"]
     default = Rule(**record["rule"])
     column_rules = {c: Rule(**r) for c, r in record["column_rules"].items()}
@@ -430,6 +451,8 @@ def _score_record(table: str, record: dict, thesis: pd.DataFrame) -> list[dict]:
         row_key = _row_key(tuple(thesis_row[k] for k in key))
         values, row_errors = here.get(row_key, ({}, {}))
         for column in value_columns:
+            if table in DERIVED_TABLES and _missing(_number(thesis_row[column])):
+                continue
             rule = cell_rules.get((row_key, column), column_rules.get(column, default))
             value = values.get(column)
             try:
@@ -444,31 +467,72 @@ def _score_record(table: str, record: dict, thesis: pd.DataFrame) -> list[dict]:
 
 
 def _table_number(table: str) -> str:
-    """``table_6_10`` -> ``6.10``; ``text_5`` -> ``5 text``."""
+    """``table_6_10`` -> ``6.10``; ``text_5`` -> ``5 text``; ``ratios_6`` -> ``6 ratios``."""
     numbers = re.findall(r"\d+", table)
-    return ".".join(numbers) if table.startswith("table_") else f"{numbers[0]} text"
+    if table.startswith("table_"):
+        return ".".join(numbers)
+    return f"{numbers[0]} {table.split('_')[0]}"
 
 
 def table_key(label: str) -> tuple[int, int]:
-    """Sort key and thesis chapter of a table, by file stem or label: ``table_6_10`` or ``6.10`` -> (6, 10),
-    ``text_5`` or ``5 text`` -> (5, 0)."""
+    """Thesis chapter and table number of a table, by file stem or label, for sorting and grouping:
+    ``table_6_10`` or ``6.10`` -> (6, 10), ``text_5`` or ``5 text`` -> (5, 0); a derived table takes the
+    place of :data:`DERIVED_PLACES` (``ratios_6`` or ``6 ratios`` -> (6, 15), in the group 6.1-6.15)."""
+    label = _table_number(label) if "_" in label else label
+    if label in DERIVED_PLACES:
+        return DERIVED_PLACES[label]
     numbers = [int(x) for x in re.findall(r"\d+", label)]
     return (numbers[0], numbers[1] if len(numbers) > 1 else 0)
 
 
 def describe_coverage(labels) -> str:
-    """``41 tables and the quoted numbers of chapter 5`` for a summary's ``table`` column."""
+    """``41 tables and the quoted numbers of chapter 5`` for a summary's ``table`` column; derived tables
+    are counted apart (``41 tables, 1 table derived from them and ...``)."""
     labels = list(labels)
     texts = [label.split()[0] for label in labels if label.endswith(" text")]
-    out = f"{len(labels) - len(texts)} tables"
+    derived = [label for label in labels if label in DERIVED_PLACES]
+    parts = [f"{len(labels) - len(texts) - len(derived)} tables"]
+    if derived:
+        parts.append(f"{len(derived)} table{'s' if len(derived) > 1 else ''} derived from them")
     if texts:
-        out += " and the quoted numbers of chapter " + ", ".join(texts)
-    return out
+        parts.append("the quoted numbers of chapter " + ", ".join(texts))
+    return parts[0] if len(parts) == 1 else ", ".join(parts[:-1]) + " and " + parts[-1]
 
 
 def table_title(label: str) -> str:
-    """``6.10`` -> ``Table 6.10``; ``5 text`` -> ``Chapter 5, text``."""
+    """``6.10`` -> ``Table 6.10``; ``5 text`` -> ``Chapter 5, text``; ``6 ratios`` -> its
+    :data:`DERIVED_TITLES` entry."""
+    if label in DERIVED_TITLES:
+        return DERIVED_TITLES[label]
     return f"Chapter {label.split()[0]}, text" if label.endswith(" text") else f"Table {label}"
+
+
+def stricter_rules(thesis: pd.DataFrame, error: pd.DataFrame, key, tolerance: float, bound: float,
+                   reason: str = "") -> dict:
+    """Cell rules for values that are averages of random draws: per cell, the stricter of a relative
+    ``tolerance`` and ``|z| <= bound`` (the one with the narrower window around the thesis's value).
+
+    ``thesis`` and ``error`` (the standard deviation of each difference) are in the table's layout with
+    the ``key`` columns. Where the draws' Monte Carlo error is small the z bound applies, so that a
+    relative tolerance cannot pass a difference the draws cannot explain; where it is large the relative
+    tolerance applies, so that noisy draws cannot pass a difference the tolerance would not. Cells
+    whose thesis value or error is not a finite number get no rule (the table's rule applies).
+    """
+    key = [key] if isinstance(key, str) else list(key)
+    errors = error.set_index(key)
+    rules = {}
+    for row in thesis.to_dict("records"):
+        row_key = tuple(row[k] for k in key)
+        label = row_key[0] if len(key) == 1 else row_key
+        for column in thesis.columns:
+            if column in key:
+                continue
+            value, sd = _number(row[column]), _number(errors.loc[row_key if len(key) > 1 else row_key[0], column])
+            if value is None or sd is None or not (math.isfinite(sd) and sd > 0):
+                continue
+            rules[(label, column)] = (Rule.monte_carlo(bound, reason) if bound * sd < tolerance * abs(value)
+                                      else Rule.relative(tolerance, reason))
+    return rules
 
 
 def table_verdict(verdicts) -> str:

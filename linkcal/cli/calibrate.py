@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from linkcal.cli.args import (add_chain_arguments, chain_from_args, default_recording_from_args, finite_float,
-                              non_negative_int)
+from linkcal.cli.args import (add_chain_arguments, chain_from_args, default_recording_from_args,
+                              finite_float, non_negative_int, poses_from_args)
 from linkcal.errors import InputError
 
 __all__ = ["register", "check_writable"]
@@ -76,24 +76,18 @@ def _read_inputs(args, chain):
         kept = measurement.raw.subset(np.flatnonzero(measurement.result.kept))
         return kept, {"raw": counts["raw"], "after_indicator": counts["after_indicator"],
                       "after_error_cutoffs": counts["after_error_cutoffs"]}
-    from linkcal.measurement.poses import read_poses
-
-    poses = read_poses(args.poses, chain)
+    poses = poses_from_args(args, chain)
     if args.filter:
         return _filter(poses, chain, str(args.poses))
     return poses, None
 
 
-def _join(first, second):
-    """Two pose sets of one chain as one (the held-out poses and a --verify table)."""
-    if first.measurement != second.measurement:
-        raise InputError(f"the held-out poses measure {first.measurement} but {second.source} measures "
-                         f"{second.measurement}; verify on one kind", "--verify")
-    ids = (None if first.ids is None or second.ids is None else tuple(first.ids) + tuple(second.ids))
-    return type(first)(q=np.concatenate([first.q, second.q]),
-                       tool2world=np.concatenate([first.tool2world, second.tool2world]),
-                       joints=first.joints, measurement=first.measurement, ids=ids,
-                       source=f"{first.source} + {second.source}", prismatic=first.prismatic)
+def _join(held_out, extra):
+    """The held-out poses and a --verify table as one verification set."""
+    if held_out.measurement != extra.measurement:
+        raise InputError(f"the held-out poses measure {held_out.measurement} but {extra.source} measures "
+                         f"{extra.measurement}; verify on one kind", "--verify")
+    return held_out.concatenate(extra)
 
 
 def _command_calibrate(args) -> int:

@@ -39,7 +39,7 @@ def _sources_epilog() -> str:
     lines += ["", "scale means: model_error and encoder_offsets multiply the deviations; quantisation the "
               "count size; backlash the play; tracker_accuracy, tracker_jitter and tool_geometry the RMS; "
               "bad_frames, outliers and dropouts the rate; out_of_volume shrinks the volume; sync "
-              "multiplies the clock offset and the latency.",
+              "multiplies the clock offset and the latency; link_compliance the rotation.",
               "", "The default campaign is the committed data/campaign: linkcal campaign --out data/campaign "
               "--seed 2009 (see data/campaign/campaign.yaml)."]
     return "\n".join(textwrap.fill(line, 100, subsequent_indent="  ") if not line.startswith(" ") else line

@@ -144,6 +144,33 @@ class PoseSet:
                 changes[f.name] = value
         return PoseSet(**changes)
 
+    def concatenate(self, other: "PoseSet") -> "PoseSet":
+        """The rows of ``self`` followed by those of ``other`` (poses of one chain, one measurement).
+
+        A per-row field (``ids``, ``line``, ...) is kept when both sets have it
+        and dropped (None) otherwise; the sources are joined with `` + ``.
+        """
+        if other.joints != self.joints or other.prismatic != self.prismatic:
+            raise ValueError(f"{other.source or 'the second pose set'} has joints {', '.join(other.joints)}, "
+                             f"not {', '.join(self.joints)}")
+        if other.measurement != self.measurement:
+            raise ValueError(f"{self.source or 'the first pose set'} measures {self.measurement} but "
+                             f"{other.source or 'the second'} measures {other.measurement}")
+        changes = {}
+        for f in fields(self):
+            first, second = getattr(self, f.name), getattr(other, f.name)
+            if f.name in ("joints", "measurement", "prismatic"):
+                changes[f.name] = first
+            elif f.name == "source":
+                changes[f.name] = " + ".join(s for s in (first, second) if s)
+            elif first is None or second is None:
+                changes[f.name] = None
+            elif f.name == "ids":
+                changes[f.name] = tuple(first) + tuple(second)
+            else:
+                changes[f.name] = np.concatenate([first, second])
+        return PoseSet(**changes)
+
     def table(self) -> "pd.DataFrame":
         """The rows in display units (mm, degrees), one row each.
 

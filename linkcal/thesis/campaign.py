@@ -22,6 +22,8 @@ source                  model                                                   
 ``dropouts``            tool not seen for a while (status ``missing``)                 5.2.1
 ``out_of_volume``       tool outside the tracker's calibrated volume                   5.1.3
 ``sync``                two clocks stamped in whole seconds, tracker latency           5.2.1
+``link_compliance``     elastic rotation of the end-effector varying with the          2.5, 3.5, 7.3
+                        configuration (link twist and bending; a hypothesis)
 ======================  =============================================================  ===========
 
 Every source has ``enabled`` and ``scale`` in :class:`CampaignConfig`; the
@@ -44,6 +46,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from scipy.spatial.transform import Rotation
 
 from linkcal import __version__
 from linkcal.kinematics.chain import Chain
@@ -62,7 +65,8 @@ from linkcal.yamlinput import load_yaml, read_text
 
 __all__ = ["SOURCES", "CampaignConfig", "VolumetricField", "Trajectory", "SetRecording", "LineRecording",
            "Lab", "Campaign", "measure_markers", "command_line", "default_config", "config_from_dict", "config_to_dict", "load_config", "true_chain_values",
-           "motion_limits", "play_operator", "draw_trajectory", "draw_volumetric_field", "simulate_set", "simulate_line",
+           "motion_limits", "play_operator", "draw_trajectory", "draw_volumetric_field", "draw_compliance_field",
+           "deflect", "simulate_set", "simulate_line",
            "simulate_campaign", "write_campaign", "check_campaign_destination", "CAMPAIGN_FILE", "TRUTH_FILE", "LINES_DIR"]
 
 CAMPAIGN_FILE = "campaign.yaml"
@@ -80,13 +84,24 @@ class MotionConfig:
     end-effector pitch θ1 + θ4 + θ5, kept within ``± pitch_half_range_deg`` so
     that the ZYX Euler angles of the end-effector stay far from their
     singularity at ±90°. Periods lie in ``period_s``.
+
+    The thesis states no joint ranges; its pools' criteria (Tables 6.1, 6.10)
+    fix how widely its hand-guided motion spread the poses. The smallest
+    singular value of the identification Jacobian, on which O2-O5 rest, grows
+    with the crank J2's stroke, so J2 sweeps −29° to +45° (the thesis's
+    criteria over many pools of this motion come out within about 15-30 %):
+    much below −30° the end effector leaves the tracker's calibrated volume
+    (:class:`OutOfVolumeConfig`, its lower y bound), so the stroke is widened
+    upward. The periods are long enough that the end effector moves as slowly
+    as the thesis's translation error after calibration allows (the
+    whole-second time stamps turn speed into pose error, :class:`SyncConfig`).
     """
 
     duration_s: float = 448.0
-    centre_deg: dict = field(default_factory=lambda: {"J1": 0.0, "J2": 0.0, "J4": 0.0, "pitch": 0.0})
-    half_range_deg: dict = field(default_factory=lambda: {"J1": 28.0, "J2": 30.0, "J4": 35.0})
+    centre_deg: dict = field(default_factory=lambda: {"J1": 0.0, "J2": 8.0, "J4": 0.0, "pitch": 0.0})
+    half_range_deg: dict = field(default_factory=lambda: {"J1": 28.0, "J2": 37.0, "J4": 35.0})
     pitch_half_range_deg: float = 40.0
-    period_s: tuple = (40.0, 240.0)
+    period_s: tuple = (55.0, 330.0)
     components: int = 6
 
 
@@ -169,7 +184,7 @@ class EncoderOffsetsConfig:
 
     enabled: bool = True
     scale: float = 1.0
-    offsets_deg: dict = field(default_factory=lambda: {"J1": 0.28, "J2": -1.3, "J4": -1.3, "J5": -2.9})
+    offsets_deg: dict = field(default_factory=lambda: {"J1": 0.28, "J2": -1.3, "J4": -1.3, "J5": -1.65})
 
 
 @dataclass(frozen=True)
@@ -306,6 +321,45 @@ class OutOfVolumeConfig:
 
 
 @dataclass(frozen=True)
+class LinkComplianceConfig:
+    """Elastic rotation of the end-effector that no rigid kinematic model holds (a hypothesis).
+
+    The thesis counts link flexibility among the errors its kinematic models
+    leave out (thesis 2.5, 7.3; link compliance as future work, 8.4) and notes
+    that its planar four-bar could only close spatially by deforming (thesis
+    3.5). Its experimental calibration left about four times the rotation
+    error of its simulation, which had backlash, encoder and tracker error but
+    translation errors like the lab's (thesis 7.3, Tables 7.1, 7.12). The twin's
+    hypothesis for that gap: the links, forced to close out of plane and loaded
+    by the wires' tension, twist and bend so that the end-effector turns by a
+    small angle that changes with the configuration. It is drawn as a smooth
+    random function of the true joint angles (J1, J2, J4, J5): a rotation
+    vector (end-effector frame) made of ``waves`` plane waves with wavelengths
+    in ``wavelength_deg`` (joint space), of 3-D RMS ``rms_deg`` (times
+    ``scale``) over configurations spread across the wavelengths, so about
+    ``rms_deg / √3`` per component, the form in which the thesis's RMS pools
+    the three angles. The end-effector turns about ``pivot_mm`` (end-effector
+    frame; at its origin the rotation moves the tracked point nowhere).
+
+    A rigid model absorbs what of it a change of parameters can reproduce; the
+    thesis's four models all ended near 1.4° (Tables 7.1-7.7), which suggests
+    that most of the real deflection varied faster over the workspace than
+    any parameter can follow: hence wavelengths of tens of degrees, shorter
+    than the joints' strokes (with 60-240°, model 1 absorbed more than half
+    of its mean square).
+    ``rms_deg`` is sized so that model 1's rotation error after calibration on
+    the committed campaign is the thesis's (Table 7.1).
+    """
+
+    enabled: bool = True
+    scale: float = 1.0
+    rms_deg: float = 2.3
+    wavelength_deg: tuple = (20.0, 80.0)
+    waves: int = 40
+    pivot_mm: tuple = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
 class SyncConfig:
     """Two clocks stamped in whole seconds, and the tracker's latency (thesis 5.2.1).
 
@@ -323,7 +377,8 @@ class SyncConfig:
 
 #: the error sources of the twin, each a field of :class:`CampaignConfig` with enabled and scale
 SOURCES = ("model_error", "encoder_offsets", "quantisation", "backlash", "tracker_accuracy",
-           "tracker_jitter", "tool_geometry", "bad_frames", "outliers", "dropouts", "out_of_volume", "sync")
+           "tracker_jitter", "tool_geometry", "bad_frames", "outliers", "dropouts", "out_of_volume", "sync",
+           "link_compliance")
 
 
 @dataclass(frozen=True)
@@ -349,6 +404,7 @@ class CampaignConfig:
     dropouts: DropoutsConfig = field(default_factory=DropoutsConfig)
     out_of_volume: OutOfVolumeConfig = field(default_factory=OutOfVolumeConfig)
     sync: SyncConfig = field(default_factory=SyncConfig)
+    link_compliance: LinkComplianceConfig = field(default_factory=LinkComplianceConfig)
 
     def factor(self, source: str) -> float:
         """``scale`` of an error source, or 0 when it is switched off."""
@@ -479,6 +535,10 @@ def _check_config(config: CampaignConfig, source: str) -> None:
     for section in SOURCES:
         if getattr(config, section).scale < 0:
             raise InputError("scale must not be negative", source, where=f"{section}.scale")
+    compliance = config.link_compliance
+    if compliance.waves < 1 or min(compliance.wavelength_deg) <= 0 or compliance.rms_deg < 0:
+        raise InputError("link_compliance needs at least one wave, positive wavelengths and rms_deg >= 0",
+                         source, where="link_compliance")
     for joint, share in config.backlash.preload_reduction.items():
         if not 0 <= share <= 1:
             raise InputError("the preload removes a share between 0 and 1 of the play", source,
@@ -613,16 +673,54 @@ def _anisotropic(rng: np.random.Generator, shape, rms: float, depth_ratio: float
     return rng.normal(size=tuple(shape) + (3,)) * axes * rms / np.sqrt(np.sum(axes ** 2))
 
 
+def _plane_wave_field(rng: np.random.Generator, waves: int, dimension: int, wavelength: tuple, rms: float,
+                      depth_ratio: float = 1.0) -> VolumetricField:
+    """A random smooth 3-vector field over ``dimension``-D points, of RMS ``rms`` over random points.
+
+    ``waves`` plane waves of random direction, wavelengths log-uniform in
+    ``wavelength`` (units of the points), random phases; the third component
+    of the vectors is ``depth_ratio`` times the other two.
+    """
+    direction = rng.normal(size=(waves, dimension))
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    lengths = np.exp(rng.uniform(*np.log(np.array(wavelength, dtype=float)), size=waves))
+    amplitude = _anisotropic(rng, (waves,), 1.0, depth_ratio)
+    # Mean of cos² is 1/2, so the field's mean squared size is Σ|a|²/2.
+    amplitude *= rms / np.sqrt(np.sum(amplitude ** 2) / 2)
+    return VolumetricField(direction * 2 * np.pi / lengths[:, None], rng.uniform(0, 2 * np.pi, waves), amplitude)
+
+
 def draw_volumetric_field(accuracy: TrackerAccuracyConfig, rng: np.random.Generator, factor: float = 1.0):
     """The tracker's volumetric error field, RMS ``accuracy.rms_mm × factor`` over random positions."""
-    n = accuracy.waves
-    direction = rng.normal(size=(n, 3))
-    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
-    wavelength = np.exp(rng.uniform(*np.log(np.array(accuracy.wavelength_mm) * 1e-3), size=n))
-    amplitude = _anisotropic(rng, (n,), 1.0, accuracy.depth_ratio)
-    # Mean of cos² is 1/2, so the field's mean squared size is Σ|a|²/2.
-    amplitude *= accuracy.rms_mm * 1e-3 * factor / np.sqrt(np.sum(amplitude ** 2) / 2)
-    return VolumetricField(direction * 2 * np.pi / wavelength[:, None], rng.uniform(0, 2 * np.pi, n), amplitude)
+    return _plane_wave_field(rng, accuracy.waves, 3, tuple(np.array(accuracy.wavelength_mm) * 1e-3),
+                             accuracy.rms_mm * 1e-3 * factor, accuracy.depth_ratio)
+
+
+def draw_compliance_field(compliance: LinkComplianceConfig, rng: np.random.Generator,
+                          factor: float = 1.0) -> VolumetricField:
+    """The end-effector's elastic rotation vector (rad) as a field over the joint angles (rad).
+
+    Its 3-D RMS over configurations spread across several wavelengths is
+    ``compliance.rms_deg × factor``; isotropic in the end-effector frame.
+    """
+    return _plane_wave_field(rng, compliance.waves, len(JOINTS), tuple(np.radians(compliance.wavelength_deg)),
+                             np.radians(compliance.rms_deg) * factor)
+
+
+def deflect(compliance: LinkComplianceConfig, field: VolumetricField, q: np.ndarray,
+            tool2world: np.ndarray) -> np.ndarray:
+    """Poses ``(N, 4, 4)`` turned by the elastic rotation ``field(q)`` about the pivot (end-effector frame).
+
+    A body point ``x`` (end-effector frame) moves to ``c + Q (x − c)`` with
+    ``c`` the pivot and ``Q`` the rotation: the pose becomes
+    ``(R Q, p + R (c − Q c))``.
+    """
+    turn = Rotation.from_rotvec(field(q)).as_matrix()
+    pivot = np.array(compliance.pivot_mm) * 1e-3
+    deflected = tool2world.copy()
+    deflected[:, :3, :3] = tool2world[:, :3, :3] @ turn
+    deflected[:, :3, 3] += np.einsum("nij,nj->ni", tool2world[:, :3, :3], pivot - turn @ pivot)
+    return deflected
 
 
 @dataclass(frozen=True)
@@ -637,10 +735,18 @@ class Lab:
     reference_markers: np.ndarray
     reference_true_markers: np.ndarray
     reference2world: np.ndarray
+    compliance: VolumetricField | None = None  # the end-effector's elastic rotation over the joint angles
+
+    def true_poses(self, config: "CampaignConfig", q: np.ndarray) -> np.ndarray:
+        """The end-effector's true poses at joint values ``q``: the true linkage, then its elastic rotation."""
+        poses = self.chain.forward(q, self.true_values)
+        if self.compliance is None:
+            return poses
+        return deflect(config.link_compliance, self.compliance, q, poses)
 
 
 def _lab(config: CampaignConfig, rng: np.random.Generator) -> Lab:
-    field_rng, geometry_rng = rng.spawn(2)
+    field_rng, geometry_rng, compliance_rng = rng.spawn(3)
     chain, values = true_chain_values(config)
     markers = np.stack(list(chain.markers.values()))
     reference = np.stack(list(REFERENCE_MARKERS.values()))
@@ -651,7 +757,9 @@ def _lab(config: CampaignConfig, rng: np.random.Generator) -> Lab:
     return Lab(chain, values,
                 draw_volumetric_field(config.tracker_accuracy, field_rng, config.factor("tracker_accuracy")),
                 markers, markers + offsets[0], reference, reference + offsets[1],
-                pose6_transform(*position, rz, ry, rx))
+                pose6_transform(*position, rz, ry, rx),
+                draw_compliance_field(config.link_compliance, compliance_rng, config.factor("link_compliance"))
+                if config.link_compliance.enabled else None)
 
 
 def _mounting_error(rng: np.random.Generator, markers: np.ndarray, fit_residual: float) -> np.ndarray:
@@ -844,7 +952,7 @@ def simulate_set(config: CampaignConfig, lab: Lab, index: int, rng: np.random.Ge
     receipt_clock = receipt + encoder_clock0 + clock_offset
 
     q_tracker = trajectory(exposure)
-    ee_true = lab.chain.forward(q_tracker, lab.true_values)
+    ee_true = lab.true_poses(config, q_tracker)
     ee = _tracker_rows(config, lab, ee_rng, exposure, frame_numbers, receipt_clock, ee_true,
                        markers_from_tool2world(ee_true, lab.end_effector_true_markers),
                        lab.end_effector_markers, END_EFFECTOR_TOOL, dropout_rng)

@@ -17,7 +17,8 @@ from linkcal.errors import InputError
 from linkcal.measurement.logs import Recording
 
 __all__ = ["DATA_DIR", "MODELS", "ENCODER_JOINTS", "COUNTS_PER_REVOLUTION", "model_path", "load_model",
-           "thesis_recording", "load_thesis_table", "thesis_table_caption"]
+           "thesis_recording", "load_thesis_table", "thesis_table_caption", "DERIVED_TABLES",
+           "POOL_TABLES", "RATIO_COLUMNS", "pool_ratios", "thesis_pool_ratios"]
 
 #: the repository's ``data/`` folder (the package is installed in editable mode)
 DATA_DIR = Path(__file__).resolve().parents[2] / "data"
@@ -62,10 +63,14 @@ def thesis_recording() -> Recording:
 
 
 def load_thesis_table(name: str) -> "pd.DataFrame":
-    """A table transcribed from the thesis, ``data/thesis/<name>.csv``.
+    """A table transcribed from the thesis, ``data/thesis/<name>.csv``, or a table derived from them.
 
-    Lines starting with ``#`` hold the table number, caption and units.
+    Lines starting with ``#`` hold the table number, caption and units. A name of
+    :data:`DERIVED_TABLES` is computed from the transcribed tables, never typed
+    (``ratios_6``: :func:`thesis_pool_ratios`).
     """
+    if name in DERIVED_TABLES:
+        return thesis_pool_ratios()[0]
     path = DATA_DIR / "thesis" / f"{name}.csv"
     if not path.exists():
         raise InputError("no such transcribed thesis table", str(path))
@@ -89,3 +94,86 @@ def thesis_table_caption(name: str) -> str:
                 numbered = re.match(r"Table (\d+\.\d+):\s*(.*?)\.?$", text)
                 return f"{numbered.group(2)} (thesis Table {numbered.group(1)})." if numbered else text
     return name
+
+
+#: tables computed from the transcribed ones, by name: what they hold
+DERIVED_TABLES = {
+    "ratios_6": "ratios of Tables 6.1 to 6.13: random subsets over their pool, each search over random subsets",
+}
+#: the thesis tables of each pool size (thesis 6.3.1, 6.3.2) that :func:`pool_ratios` reads; the pool of 100
+#: has no exhaustive search (thesis 6.3.2: too costly, 1e29 subsets)
+POOL_TABLES = {
+    20: {"baseline": "table_6_1", "elimination": "table_6_2", "random_10": "table_6_3", "random_100": "table_6_4",
+         "exhaustive": "table_6_5"},
+    100: {"baseline": "table_6_10", "elimination": "table_6_11", "random_10": "table_6_12",
+          "random_100": "table_6_13"},
+}
+#: the value columns of ``ratios_6``
+RATIO_COLUMNS = ("random_over_pool", "elimination_over_random", "random10_over_random", "random100_over_random",
+                 "exhaustive_over_random")
+#: random subsets and random-search trials behind each statistic of Tables 6.1-6.13 (thesis 6.3.1: ten)
+THESIS_TRIALS = 10
+
+
+def pool_ratios(tables, trials: int) -> tuple["pd.DataFrame", "pd.DataFrame"]:
+    """What the pose-selection tables say independently of the particular pool (thesis 6.3.1, 6.3.2).
+
+    ``tables`` maps the names of :data:`POOL_TABLES` to frames in the layout of
+    those thesis tables (a ``criterion`` column and the thesis's column names);
+    ``trials`` is the number of random subsets and of random-search trials
+    behind their averages. Per criterion and pool size: the share of the pool's
+    criterion a random subset keeps (random average over the full pool), and
+    the gain of each search over random subsets (the elimination's and the
+    exhaustive search's final value, the random searches' averages, each over
+    the random subsets' average).
+
+    The pool's value is the full-set column of Tables 6.1 and 6.10. Tables 6.2
+    and 6.11 repeat it as their initial value, except that 6.11 prints O5's as
+    4.008E-04 where 6.10 prints 4.008E-02 (a misprint: the thesis's text says
+    O5 fell from the full set to 3.444E-02); the ratios never read 6.11's initial
+    value, so they rest on the consistent 4.008E-02.
+
+    Returns the ratios and their standard errors (same layout: ``criterion``,
+    ``pool``, :data:`RATIO_COLUMNS`). An error propagates the standard error of
+    each average, its standard deviation over ``sqrt(trials)``, through the
+    ratio (first order; the random subsets and the random searches are
+    independent draws); pool values and the searches' final values are not
+    random. A search a pool size lacks (exhaustive for 100) is NaN.
+    """
+    import numpy as np
+    import pandas as pd
+
+    root = np.sqrt(trials)
+    values, errors = [], []
+    for pool, names in POOL_TABLES.items():
+        missing = [name for name in names.values() if name not in tables]
+        if missing:
+            raise ValueError(f"pool ratios need tables {', '.join(missing)}")
+        frame = {kind: tables[name].set_index("criterion") for kind, name in names.items()}
+        baseline = frame["baseline"]
+        full = baseline[f"full_set_{pool}_value"]
+        prefix = next(c for c in baseline.columns if c.endswith("_average"))[: -len("average")]
+        average, spread = baseline[f"{prefix}average"], baseline[f"{prefix}std_dev"] / root
+        relative = spread / average  # relative standard error of the random subsets' average
+        ratio = {"random_over_pool": average / full}
+        error = {"random_over_pool": spread / full}
+        for kind, column in (("elimination", "elimination_over_random"), ("exhaustive", "exhaustive_over_random")):
+            if kind in frame:
+                ratio[column] = frame[kind]["final_value"] / average
+                error[column] = ratio[column] * relative
+        for kind, column in (("random_10", "random10_over_random"), ("random_100", "random100_over_random")):
+            search = frame[kind]
+            ratio[column] = search["average"] / average
+            error[column] = ratio[column] * np.hypot(relative, search["std_dev"] / root / search["average"])
+        for out, parts in ((values, ratio), (errors, error)):
+            part = pd.DataFrame(parts).reindex(columns=list(RATIO_COLUMNS))
+            part.insert(0, "pool", pool)
+            out.append(part.rename_axis("criterion").reset_index())
+    return pd.concat(values, ignore_index=True), pd.concat(errors, ignore_index=True)
+
+
+def thesis_pool_ratios() -> tuple["pd.DataFrame", "pd.DataFrame"]:
+    """:func:`pool_ratios` of the thesis's own Tables 6.1-6.13 (ten trials each): the ``ratios_6`` table
+    the scorecard judges, and its standard errors."""
+    names = {name for names in POOL_TABLES.values() for name in names.values()}
+    return pool_ratios({name: load_thesis_table(name) for name in names}, THESIS_TRIALS)

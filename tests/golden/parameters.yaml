@@ -6,6 +6,9 @@
 04_parameter_selection:
   n_poses: 40
   n_steps: 9
+  # sympy's methods 1 and 2 take most of the chapter's time; the book build runs them, and
+  # tests/test_jacobians.py and tests/test_identifiability.py check them against numbers
+  run_symbolic: false
 05_measurement:
   noise_frames: 300
   budget_duration_s: 60.0
@@ -22,6 +25,7 @@
   twin_pools: 2
   twin_subsets: 2
   quick_bench: true
+  full_scaling: false
 09_own_robot:
   n_candidates: 80
   n_verify: 20

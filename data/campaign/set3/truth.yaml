@@ -6,7 +6,7 @@ name: "twin-truth"
 title: "True linkage of the digital twin"
 units: {length: mm, angle: deg}   # units of bare numbers below
 joints: [J1, J2, J4, J5]
-joint_limits: {J1: [-28 deg, 28 deg], J2: [-30 deg, 30 deg], J4: [-35 deg, 35 deg], J5: [-103 deg, 103 deg]}
+joint_limits: {J1: [-28 deg, 28 deg], J2: [-29 deg, 45 deg], J4: [-35 deg, 35 deg], J5: [-103 deg, 103 deg]}
 world_to_base: {x: X, y: Y, z: Z, rz: Rz, ry: Ry, rx: Rx}
 links:
   - {from: "0", to: "1", theta: {joint: J1, offset: delta1}, d: 0, a: 0, alpha: alpha0, beta: beta0}
@@ -47,7 +47,7 @@ parameters:
   a6: {nominal: 483.95 mm, bound: 10 mm, held: false, source: "truth: nominal + 1.2 mm"}
   alpha6: {nominal: 0.1 deg, bound: 0.1 rad, held: false, source: "truth: nominal + 0.1 deg"}
   beta6: {nominal: 0.27 deg, bound: 0.1 rad, held: false, source: "truth: nominal + 0.27 deg"}
-  delta5: {nominal: -2.9 deg, bound: 0.1 rad, held: false, source: "truth: nominal - 2.9 deg"}
+  delta5: {nominal: -1.65 deg, bound: 0.1 rad, held: false, source: "truth: nominal - 1.65 deg"}
   a7: {nominal: 118.9 mm, bound: 10 mm, held: false, source: "truth: nominal + 0.3 mm"}
   alpha7: {nominal: -0.16 deg, bound: 0.1 rad, held: false, source: "truth: nominal - 0.16 deg"}
   beta7: {nominal: 0.36 deg, bound: 0.1 rad, held: false, source: "truth: nominal + 0.36 deg"}
