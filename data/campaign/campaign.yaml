@@ -1,4 +1,4 @@
-# The synthetic measurement campaign of linkcal's digital twin (linkcal/campaign.py).
+# The synthetic measurement campaign of linkcal's digital twin (linkcal/thesis/campaign.py).
 # Regenerate it with the command below (from the repository root); the files come out
 # identical. The error sources and their units are documented in data/README.md.
 command: linkcal campaign --out data/campaign --seed 2009

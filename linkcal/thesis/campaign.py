@@ -1159,7 +1159,7 @@ def _write_campaign_files(campaign: Campaign, out: Path, command: str) -> list[P
                                          line.quaternion, line.translation, line.rms_error, line.status))
     doc = {"command": command, "seed": campaign.seed, "linkcal_version": __version__,
            "config": config_to_dict(config)}
-    header = ("# The synthetic measurement campaign of linkcal's digital twin (linkcal/campaign.py).\n"
+    header = ("# The synthetic measurement campaign of linkcal's digital twin (linkcal/thesis/campaign.py).\n"
               "# Regenerate it with the command below (from the repository root); the files come out\n"
               "# identical. The error sources and their units are documented in data/README.md.\n")
     written.append(write_text_atomic(out / CAMPAIGN_FILE,
