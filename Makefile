@@ -4,6 +4,10 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
+# One BLAS thread per process: the parallelism is in processes (pytest workers, kernels, the book
+# beside the suite); two OpenBLAS threads each would oversubscribe the cores and spin.
+export OPENBLAS_NUM_THREADS := 1
+export OMP_NUM_THREADS := 1
 
 .PHONY: all install book book-check check test suite golden bench clean
 

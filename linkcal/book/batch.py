@@ -72,6 +72,7 @@ import re
 import signal
 import socket
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -86,6 +87,8 @@ from linkcal.book.notebooks import (_PR_SET_PDEATHSIG, RESULTS_ENV, ROOT, _prctl
 
 __all__ = ["BatchSpec", "Run", "RunTask", "BatchSummary", "BatchError", "BatchInterrupted", "load_spec",
            "run_state", "run_batch", "execute_run", "gather", "RESULTS_FILE", "NOTEBOOK_FILE", "TABLE_FILE"]
+
+_IMPORT_LOCK = threading.Lock()  # see execute_run
 
 SPEC_KEYS = ("name", "chapter", "description", "parameters", "grid", "results")
 RESULTS_FILE = "results.json"
@@ -405,7 +408,14 @@ def execute_run(task: RunTask, on_kernel_start=None) -> dict:
     ``on_kernel_start(pid)``: called when the kernel process exists; given only by a local
     worker (one run per process, in its main thread), whose kernel then dies with it.
     """
-    from papermill.exceptions import PapermillExecutionError
+    with _IMPORT_LOCK:
+        # A Dask worker runs tasks in threads: two first imports of papermill at once can find
+        # jupyter_client half initialised (an ImportError seen on a fresh install), so the
+        # first run of a process imports what the runs need, alone.
+        import jupytext  # noqa: F401
+        import nbformat  # noqa: F401
+        from jupyter_client import AsyncKernelManager  # noqa: F401
+        from papermill.exceptions import PapermillExecutionError
 
     folder = Path(task.folder)
     folder.mkdir(parents=True, exist_ok=True)

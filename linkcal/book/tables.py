@@ -103,5 +103,9 @@ def book_table(frame: pd.DataFrame, caption: str, label: str, floatfmt: str = ".
     """
     from IPython.display import Markdown
 
+    if "`" in caption or "\n" in caption:
+        # the caption is the info string of a backtick fence, which ends at a newline and may
+        # hold no backtick (CommonMark): the table would silently lose its number and label
+        raise ValueError(f"table {label}: a caption must be one line without backticks, got {caption!r}")
     body = frame.to_markdown(index=False, floatfmt=floatfmt)
     return Markdown(f"```{{table}} {caption}\n:name: {label}\n\n{body}\n```\n")
