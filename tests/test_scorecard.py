@@ -175,6 +175,19 @@ def test_missing_and_stale_records_are_found(store):
     assert executed == {} and set(fresh) == {"table_4_1"}
 
 
+def test_a_snapshot_is_scored_as_it_is_and_must_hold_every_table(store, tmp_path):
+    ChapterResults(STEM, defaults()).record("table_4_1", thesis_copy(), "quantity", Rule.exact())
+    records = scorecard.load_records()
+    records["table_4_1"]["fingerprint"] = "0" * 64  # stale: collect would refuse it
+    snapshot = tmp_path / "snapshot"
+    snapshot.mkdir()
+    (snapshot / "table_4_1.json").write_text(json.dumps(records["table_4_1"]), encoding="utf-8")
+    assert STEM in scorecard.stale_chapters(scorecard.load_records(snapshot), ["table_4_1"])
+    assert scorecard.load_snapshot(snapshot, ["table_4_1"]) == {"table_4_1": records["table_4_1"]}
+    with pytest.raises(ScorecardError, match="no record of table_4_2"):
+        scorecard.load_snapshot(snapshot, ["table_4_1", "table_4_2"])
+
+
 def test_fingerprint_follows_the_chapter_source(tmp_path, monkeypatch):
     book = tmp_path / "book"
     book.mkdir()

@@ -21,7 +21,7 @@ from linkcal.files import json_scalar, write_json_atomic
 
 __all__ = ["ROOT", "BOOK_DIR", "GOLDEN_DIR", "ChapterParameter", "chapter_files", "read_chapter",
            "chapter_parameters", "check_parameter_values", "code_cells", "execute_chapter", "main",
-           "RESULTS_ENV", "record_result", "logging_kernel_manager"]
+           "RESULTS_ENV", "record_result", "logging_kernel_manager", "snapshot_records", "make_golden"]
 
 ROOT = Path(__file__).resolve().parents[2]
 BOOK_DIR = ROOT / "book"
@@ -252,6 +252,27 @@ def golden_parameters() -> dict[str, dict]:
     return yaml.safe_load(path.read_text(encoding="utf-8")) or {}
 
 
+def snapshot_records(folder) -> list[Path]:
+    """Copy fresh records of every thesis table into ``folder`` (its old records removed).
+
+    Chapters whose records are missing or stale are executed with their defaults first
+    (:func:`linkcal.book.scorecard.collect`). The golden notebook of a chapter that scores
+    records (``records_dir`` among its golden parameters) is made from such a snapshot, so
+    that the tests score the same records every time and never execute the other chapters.
+    """
+    import shutil
+
+    from linkcal.book import scorecard
+
+    records, _ = scorecard.collect()
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    for old in folder.glob("*.json"):
+        old.unlink()
+    return [Path(shutil.copy2(scorecard.store_dir() / f"{table}.json", folder / f"{table}.json"))
+            for table in records]
+
+
 def make_golden(stems=None) -> list[Path]:
     """(Re)generate ``tests/golden/<chapter>.ipynb`` for the chapters with code."""
     params = golden_parameters()
@@ -261,6 +282,10 @@ def make_golden(stems=None) -> list[Path]:
             continue
         if len(code_cells(read_chapter(chapter))) < 2:
             continue  # a parameters cell alone has nothing to validate
+        records_dir = params.get(chapter.stem, {}).get("records_dir")
+        if records_dir:
+            copied = snapshot_records(ROOT / records_dir)
+            print(f"copied {len(copied)} fresh records to {records_dir}")
         out = GOLDEN_DIR / f"{chapter.stem}.ipynb"
         execute_chapter(chapter, out, params.get(chapter.stem, {}))
         _strip_volatile_metadata(out)

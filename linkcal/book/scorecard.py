@@ -49,7 +49,8 @@ from linkcal.files import json_scalar, write_json_atomic
 from linkcal.book.notebooks import BOOK_DIR, ROOT, chapter_parameters, execute_chapter, logging_kernel_manager
 
 __all__ = ["STORE_ENV", "VERDICTS", "AGREEING", "Rule", "ChapterResults", "store_dir", "fingerprint",
-           "thesis_tables", "chapter_of", "load_records", "stale_chapters", "collect", "score", "summary", "grouped",
+           "thesis_tables", "chapter_of", "load_records", "stale_chapters", "collect", "load_snapshot",
+           "score", "summary", "grouped",
            "GROUPS", "table_key", "table_title", "describe_coverage", "stricter_rules",
            "ScorecardError"]
 
@@ -423,6 +424,21 @@ def collect(tables=None, execute: bool = True, workdir=None) -> tuple[dict[str, 
     elif stale:
         raise ScorecardError("; ".join(f"{stem}: {why}" for stem, why in stale.items()))
     return {t: records[t] for t in tables}, stale
+
+
+def load_snapshot(folder, tables=None) -> dict[str, dict]:
+    """The records of ``tables`` (default: every thesis table) in ``folder``, as they are.
+
+    No freshness check and no execution: for scoring a fixed set of records, such as the
+    snapshot the golden notebook of chapter 8 is made from (``tests/golden/reproduction``).
+    Raises :class:`ScorecardError` naming the tables the folder has no record of.
+    """
+    tables = thesis_tables() if tables is None else list(tables)
+    records = load_records(folder)
+    missing = [t for t in tables if t not in records]
+    if missing:
+        raise ScorecardError(f"{folder}: no record of {', '.join(missing)}")
+    return {t: records[t] for t in tables}
 
 
 def score(records: dict[str, dict]) -> pd.DataFrame:

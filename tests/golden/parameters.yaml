@@ -26,6 +26,10 @@
   twin_subsets: 2
   quick_bench: true
   full_scaling: false
+08_conclusions:
+  # a snapshot of every chapter's default-run records, copied by `make golden`: the golden run
+  # scores it as it is instead of executing chapters 4 to 7 at their defaults
+  records_dir: tests/golden/reproduction
 09_own_robot:
   n_candidates: 80
   n_verify: 20
