@@ -34,6 +34,14 @@ def test_first_cell_is_typed_commented_parameters_with_seed(chapter):
         assert parameter.comment
 
 
+@pytest.mark.parametrize("chapter", CHAPTERS, ids=lambda p: p.stem)
+def test_code_fits_the_books_width(chapter):
+    """The HTML book shows about 100 characters of code; a longer line scrolls sideways."""
+    long = [(n, line) for n, cell in enumerate(code_cells(read_chapter(chapter)), start=1)
+            for line in cell.source.splitlines() if len(line) > 100]
+    assert not long, f"{chapter.name}: code lines over 100 characters (cell, line): {long[:3]}"
+
+
 @pytest.mark.parametrize("chapter", WITH_CODE, ids=lambda p: p.stem)
 def test_golden_matches_chapter_and_ran_top_to_bottom(chapter):
     golden_path = GOLDEN_DIR / f"{chapter.stem}.ipynb"
