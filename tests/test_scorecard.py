@@ -411,7 +411,7 @@ def test_coverage_is_described_in_words():
     assert scorecard.describe_coverage(["4.1", "5 text", "6.1"]) == "2 tables and the quoted numbers of chapter 5"
     assert scorecard.describe_coverage(["4.1", "4.2"]) == "2 tables"
     assert (scorecard.describe_coverage(["4.1", "5 text", "6.1", "6 ratios", "7 text"])
-            == "2 tables, 1 table derived from them and the quoted numbers of chapter 5, 7")
+            == "2 tables, 1 table derived from them and the quoted numbers of chapters 5 and 7")
 
 
 # --- the derived table of chapter 6's ratios -------------------------------------------------

@@ -511,7 +511,8 @@ def describe_coverage(labels) -> str:
     if derived:
         parts.append(f"{len(derived)} table{'s' if len(derived) > 1 else ''} derived from them")
     if texts:
-        parts.append("the quoted numbers of chapter " + ", ".join(texts))
+        chapters = texts[0] if len(texts) == 1 else ", ".join(texts[:-1]) + " and " + texts[-1]
+        parts.append(f"the quoted numbers of chapter{'s' if len(texts) > 1 else ''} {chapters}")
     return parts[0] if len(parts) == 1 else ", ".join(parts[:-1]) + " and " + parts[-1]
 
 
