@@ -276,12 +276,16 @@ def _interrupt_spec(tmp_path):
     return path, log, go
 
 
-def _start_batch(path, runs_dir, hold=None):
+def _start_batch(path, runs_dir, hold=None, sigint="signal.default_int_handler"):
     env = {k: v for k, v in os.environ.items() if k != batch.HOLD_ENV}
     if hold:
         env[batch.HOLD_ENV] = hold
+    # As from a terminal: Ctrl-C's default disposition, whatever this process inherited (a
+    # background job of a non-interactive shell, as CI may be, starts with SIGINT ignored).
+    launcher = (f"import runpy, signal, sys; signal.signal(signal.SIGINT, {sigint}); "
+                "sys.argv[0] = 'linkcal'; runpy.run_module('linkcal.cli', run_name='__main__')")
     return subprocess.Popen(
-        [sys.executable, "-m", "linkcal.cli", "batch", str(path), "--runs-dir", str(runs_dir), "--workers", "2"],
+        [sys.executable, "-c", launcher, "batch", str(path), "--runs-dir", str(runs_dir), "--workers", "2"],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True, env=env)
 
 
@@ -380,6 +384,27 @@ def test_ctrl_c_or_kill_9_leaves_the_run_in_flight_incomplete_and_the_same_comma
     lines = executions(log)
     assert len(lines) == 3 and sum("wait_for=''" in line for line in lines) == 1  # the quick run ran once
     assert list(pd.read_csv(folder / TABLE_FILE)["run_id"]) == [quick.run_id, waiting.run_id]
+
+
+def test_a_batch_started_ignoring_sigint_ignores_it_throughout(tmp_path):
+    """As nohup or a background job of a shell: SIGINT ignored at start stays ignored mid-run."""
+    path, log, go = _interrupt_spec(tmp_path)
+    runs_dir = tmp_path / "runs"
+    spec = load_spec(path)
+    process = _start_batch(path, runs_dir, sigint="signal.SIG_IGN")
+    try:
+        _wait(lambda: run_state(spec.folder(runs_dir), spec.runs()[0]) == "ok"
+              and len(executions(log)) == 2)
+        os.killpg(process.pid, signal.SIGINT)
+        time.sleep(0.5)
+        assert process.poll() is None  # still running the waiting run
+        go.touch()
+        process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+    assert process.returncode == 0
+    assert [run_state(spec.folder(runs_dir), run) for run in spec.runs()] == ["ok", "ok"]
 
 
 def test_a_second_batch_is_refused_while_workers_of_the_first_live(tmp_path, monkeypatch):

@@ -684,7 +684,10 @@ def _signals_as_flags(stop: list):
     def handler(signum, frame):
         stop.append(signum)
 
-    previous = {signum: signal.signal(signum, handler) for signum in (signal.SIGINT, signal.SIGTERM)}
+    # A signal the batch was started ignoring (SIGINT of a background job, nohup) stays ignored:
+    # otherwise it would be lost before this point and obeyed after it.
+    previous = {signum: signal.signal(signum, handler) for signum in (signal.SIGINT, signal.SIGTERM)
+                if signal.getsignal(signum) is not signal.SIG_IGN}
     try:
         yield
     finally:
