@@ -329,3 +329,12 @@ def test_raw_logs_unfiltered_and_unsplit(capsys):
     filtered = strict_json(out_filtered)
     assert code == code_filtered == 0 and report["filtered"] is False and report["n_verification"] == 0
     assert filtered["n_calibration"] == filtered["filtering"]["after_error_cutoffs"] < report["n_calibration"]
+
+
+@pytest.mark.parametrize("poses, message", [
+    ("12", "--poses: expected a pose table (CSV file), got '12', which is no file\n"),
+    ("missing.csv", "missing.csv: cannot read file: No such file or directory\n")])
+def test_a_poses_argument_that_is_no_file_is_one_line(capsys, tmp_path, monkeypatch, poses, message):
+    monkeypatch.chdir(tmp_path)
+    assert main(["calibrate", "--model", "1", "--poses", poses]) == 2
+    assert capsys.readouterr().err == "linkcal: error: " + message  # no --samples hint: calibrate has none

@@ -163,9 +163,10 @@ def poses_from_args(args, chain):
     if getattr(args, "poses", None) is None:
         return None
     path = Path(args.poses)
-    if not path.exists() and re.fullmatch(r"\d+", args.poses):
-        raise InputError(f"expected a pose table (CSV file), got {args.poses!r}, which is no file; "
-                         "for N random configurations use --samples N", "--poses")
+    if not path.exists() and re.fullmatch(r"\d+", str(args.poses)):
+        hint = "; for N random configurations use --samples N" if hasattr(args, "samples") else ""
+        raise InputError(f"expected a pose table (CSV file), got {str(args.poses)!r}, which is no file"
+                         + hint, "--poses")
     from linkcal.measurement.poses import read_poses
 
     return read_poses(path, chain)

@@ -13,8 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from linkcal.cli.args import (add_chain_arguments, chain_from_args, default_recording_from_args,
-                              finite_float, non_negative_int, poses_from_args)
+from linkcal.cli.args import (add_chain_arguments, add_poses_argument, chain_from_args,
+                              default_recording_from_args, finite_float, non_negative_int,
+                              poses_from_args)
 from linkcal.errors import InputError
 
 __all__ = ["register", "check_writable"]
@@ -179,9 +180,9 @@ def register(subparsers) -> None:
                         chain_help="a chain YAML file (e.g. an earlier calibration)")
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("--data", type=Path, metavar="DIR", help="set folder with the raw logs")
-    source.add_argument("--poses", type=Path, metavar="FILE",
-                        help="pose table CSV: one column per joint (<joint>_rad|_deg|_m|_mm), x, y, z "
-                             "(_m or _mm), optionally qw, qx, qy, qz and id")
+    add_poses_argument(parser, group=source,
+                       help_text="pose table CSV: one column per joint (<joint>_rad|_deg|_m|_mm), x, y, "
+                                 "z (_m or _mm), optionally qw, qx, qy, qz and id")
     parser.add_argument("--verify", type=Path, metavar="FILE",
                         help="a separate pose table to verify on (then all poses calibrate unless --split "
                              "is given)")

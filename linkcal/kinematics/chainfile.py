@@ -238,13 +238,8 @@ class _Reader:
 
     def quaternion_angles(self, value, where, mark) -> dict[str, float]:
         """The intrinsic ZYX angles (rad) of a unit quaternion ``[qw, qx, qy, qz]`` (either sign)."""
-        if (not isinstance(value, list) or len(value) != 4
-                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
-            raise self.error("quaternion must be a list of four numbers [qw, qx, qy, qz]", mark, where)
-        q = np.array(value, dtype=float)
-        norm = float(np.linalg.norm(q))
-        if not np.all(np.isfinite(q)) or abs(norm - 1.0) > QUATERNION_TOLERANCE:
-            raise self.error(f"quaternion must have unit norm, its norm is {norm:.9g}", mark, where)
+        q = self.unit_vector(value, where, mark, "quaternion must be a list of four numbers [qw, qx, qy, qz]",
+                             "quaternion must have unit norm", 4, QUATERNION_TOLERANCE)
         from scipy.spatial.transform import Rotation
 
         rz, ry, rx = Rotation.from_quat(q[[1, 2, 3, 0]]).as_euler("ZYX")
@@ -265,14 +260,21 @@ class _Reader:
         return terms
 
     def axis(self, value, where, mark) -> tuple[float, float, float]:
-        if (not isinstance(value, list) or len(value) != 3
-                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
-            raise self.error("axis must be a list of three numbers", mark, where)
-        axis = np.array(value, dtype=float)
-        norm = float(np.linalg.norm(axis))
-        if not np.all(np.isfinite(axis)) or abs(norm - 1.0) > AXIS_TOLERANCE:
-            raise self.error(f"axis must be a unit vector, its norm is {norm:.12g}", mark, where)
+        axis = self.unit_vector(value, where, mark, "axis must be a list of three numbers",
+                                "axis must be a unit vector", 3, AXIS_TOLERANCE)
         return tuple(float(v) for v in axis)
+
+    def unit_vector(self, value, where, mark, not_a_list: str, not_unit: str, size: int,
+                    tolerance: float) -> np.ndarray:
+        """``value`` as a finite vector of ``size`` numbers whose norm is 1 within ``tolerance``."""
+        if (not isinstance(value, list) or len(value) != size
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+            raise self.error(not_a_list, mark, where)
+        vector = np.array(value, dtype=float)
+        norm = float(np.linalg.norm(vector))
+        if not np.all(np.isfinite(vector)) or abs(norm - 1.0) > tolerance:
+            raise self.error(f"{not_unit}, its norm is {norm:.12g}", mark, where)
+        return vector
 
     # ---------------------------------------------------------------- sections
     def read(self, doc) -> Chain:
