@@ -9,7 +9,7 @@ export PYDEVD_DISABLE_FILE_VALIDATION := 1
 export OPENBLAS_NUM_THREADS := 1
 export OMP_NUM_THREADS := 1
 
-.PHONY: all install book book-check check test suite golden bench clean
+.PHONY: all install book book-check check test suite portability golden bench clean
 
 CHROMIUM := /usr/bin/chromium
 
@@ -57,13 +57,22 @@ check: $(STAMP)
 # output folder: the suite writes only to temporary folders, the book to _build. Either failing
 # fails the target; Ctrl-C stops both (make passes it to its whole process group).
 test: $(STAMP)
-	$(MAKE) --no-print-directory -j2 --output-sync=line suite book-check
+	$(MAKE) --no-print-directory -j2 --output-sync=line suite book-check portability
 
 # The suite alone (what `make test` runs beside the book).
 suite: $(STAMP)
 	$(BIN)/python -m pytest $(PYTEST_PARALLEL) --nbval-lax --nbval-sanitize-with tests/nbval_sanitize.cfg tests
 
-# Re-execute the golden notebooks from the chapters with the small CI parameters.
+# The golden notebooks and the tests of recorded numbers again, under the other floating-point
+# paths this machine can take (two BLAS threads; numpy's SIMD dispatch narrowed to its baseline, read
+# from the installed numpy), each path's records of thesis tables compared with those of
+# tests/golden/records, verdicts included (linkcal/book/portability.py). make test runs it after
+# the suite; OPENBLAS_CORETYPE and OPENBLAS_L2_SIZE stay as the environment has them.
+portability: $(STAMP)
+	$(BIN)/python -m linkcal.book.portability
+
+# Re-execute the golden notebooks from the chapters with the small CI parameters (and keep their
+# records in tests/golden/records, the portability check's reference).
 golden: $(STAMP)
 	$(BIN)/python -m linkcal.book.notebooks golden
 

@@ -274,7 +274,15 @@ def snapshot_records(folder) -> list[Path]:
 
 
 def make_golden(stems=None) -> list[Path]:
-    """(Re)generate ``tests/golden/<chapter>.ipynb`` for the chapters with code."""
+    """(Re)generate ``tests/golden/<chapter>.ipynb`` for the chapters with code.
+
+    The records of thesis tables the golden runs make are kept in ``tests/golden/records``: the
+    reference the portability check (:mod:`linkcal.book.portability`) compares other numeric
+    paths' runs with.
+    """
+    from linkcal.book.scorecard import RECORD_TO_ENV
+
+    os.environ[RECORD_TO_ENV] = str(GOLDEN_DIR / "records")  # inherited by each chapter's kernel
     params = golden_parameters()
     written = []
     for chapter in chapter_files():

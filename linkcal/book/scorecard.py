@@ -47,14 +47,22 @@ from linkcal.thesis.models import DATA_DIR, DERIVED_TABLES, load_thesis_table
 from linkcal.errors import InputError, LinkcalError
 from linkcal.files import json_scalar, write_json_atomic
 from linkcal.book.notebooks import BOOK_DIR, ROOT, chapter_parameters, execute_chapter, logging_kernel_manager
+from linkcal.book.tables import NOISE_FLOOR
 
-__all__ = ["STORE_ENV", "VERDICTS", "AGREEING", "Rule", "ChapterResults", "store_dir", "fingerprint",
+__all__ = ["STORE_ENV", "RECORD_TO_ENV", "RECORD_DIGITS", "recorded_value", "VERDICTS", "AGREEING", "Rule", "ChapterResults", "store_dir", "fingerprint",
            "thesis_tables", "chapter_of", "load_records", "stale_chapters", "collect", "load_snapshot",
            "score", "summary", "grouped",
            "GROUPS", "table_key", "table_title", "describe_coverage", "stricter_rules",
            "ScorecardError"]
 
 STORE_ENV = "LINKCAL_REPRODUCTION_DIR"
+#: a folder where a chapter also writes its records whatever its parameters (the portability
+#: check, :mod:`linkcal.book.portability`, compares those of the golden runs across numeric
+#: paths); never the book's store, which holds only default runs
+RECORD_TO_ENV = "LINKCAL_RECORD_TO"
+#: significant digits of a recorded value: more than twice what any thesis table prints (four),
+#: fewer than another CPU's floating-point path leaves unchanged
+RECORD_DIGITS = 9
 VERDICTS = ("exact", "within tolerance", "within Monte Carlo error", "differs", "not comparable",
             "not reproduced")
 #: verdicts that count as reproduced
@@ -302,11 +310,27 @@ class ChapterResults:
         record = build_record(table, reproduced, key, rule, column_rules, cell_rules, error, list(descriptive),
                               note)
         self.recorded[table] = reproduced.copy()
-        if not self.defaults:
-            return None
         record |= {"chapter": self.stem, "parameters": {k: json_scalar(v) for k, v in self.parameters.items()},
                    "fingerprint": self._fingerprint}
+        also = os.environ.get(RECORD_TO_ENV)
+        if also:
+            write_json_atomic(Path(also) / f"{table}.json", record)
+        if not self.defaults:
+            return None
         return write_json_atomic(store_dir() / f"{table}.json", record)
+
+
+def recorded_value(value):
+    """A value as a record stores it: rounded to :data:`RECORD_DIGITS` significant digits, and 0
+    when it is zero up to noise (below :data:`linkcal.book.tables.NOISE_FLOOR` in magnitude), so
+    that a record does not carry the last digits of one CPU's floating-point path. NaN becomes None
+    (JSON has no NaN); strings, bools and None pass unchanged."""
+    value = json_scalar(value)
+    if isinstance(value, bool) or not isinstance(value, float):
+        return value
+    if abs(value) < NOISE_FLOOR:
+        return 0.0
+    return float(f"{value:.{RECORD_DIGITS - 1}e}")
 
 
 def _row_key(row) -> tuple[str, ...]:
@@ -351,8 +375,8 @@ def build_record(table, reproduced, key, rule, column_rules, cell_rules, error, 
         "cell_rules": [{"row": list(_row_key(row)), "column": column, "rule": asdict(r)}
                        for (row, column), r in cell_rules.items()],
         "descriptive": descriptive, "note": note,
-        "values": [{c: json_scalar(v) for c, v in row.items()} for row in reproduced.to_dict("records")],
-        "error": None if error is None else [{c: json_scalar(v) for c, v in row.items()}
+        "values": [{c: recorded_value(v) for c, v in row.items()} for row in reproduced.to_dict("records")],
+        "error": None if error is None else [{c: recorded_value(v) for c, v in row.items()}
                                              for row in error.to_dict("records")],
     }
     _score_record(table, record, thesis)  # every cell judged now, so that a bad record fails in its chapter
@@ -413,7 +437,9 @@ def collect(tables=None, execute: bool = True, workdir=None) -> tuple[dict[str, 
             out.mkdir(parents=True, exist_ok=True)
             for stem in stale:
                 # the kernel's own start-up chatter goes to a log, not into the caller's output
-                manager = logging_kernel_manager({STORE_ENV: str(store_dir())}, out / f"{stem}.kernel.log")
+                # default runs fill the book's store only, never a folder of other runs' records
+                manager = logging_kernel_manager({STORE_ENV: str(store_dir()), RECORD_TO_ENV: ""},
+                                                 out / f"{stem}.kernel.log")
                 execute_chapter(BOOK_DIR / f"{stem}.md", out / f"{stem}.ipynb", cwd=BOOK_DIR,
                                 kernel_manager_class=manager)
         records = load_records()

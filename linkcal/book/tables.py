@@ -12,7 +12,13 @@ import pandas as pd
 from linkcal.kinematics.chain import LINK_KEYS, POSE6_KEYS, Chain, Term
 from linkcal.kinematics.units import ANGLE, LENGTH
 
-__all__ = ["term_label", "link_table", "transform_table", "model_summary", "book_table"]
+__all__ = ["NOISE_FLOOR", "term_label", "link_table", "transform_table", "model_summary", "book_table",
+           "portable", "with_error"]
+
+#: A value whose magnitude is below this is zero to solver and rounding precision in every quantity
+#: the book prints (mm, degrees, link units, criteria, per cent): it prints as 0, because its digits
+#: are whatever this CPU's floating-point path left (:mod:`linkcal.book.portability`).
+NOISE_FLOOR = 1e-9
 
 _GREEK = {"theta": "θ", "alpha": "α", "beta": "β", "delta": "δ", "gamma": "γ", "psi": "ψ"}
 _KIND = {"theta": ANGLE, "d": LENGTH, "a": LENGTH, "alpha": ANGLE, "beta": ANGLE,
@@ -96,10 +102,28 @@ def model_summary(chains) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def book_table(frame: pd.DataFrame, caption: str, label: str, floatfmt: str = ".4g"):
+def portable(value, floor: float = NOISE_FLOOR):
+    """``value`` with a magnitude below ``floor`` made exactly 0 (anything that is not a finite
+    float passes unchanged): what the book prints of a result that is zero up to noise."""
+    if isinstance(value, float) and math.isfinite(value) and abs(value) < floor:
+        return 0.0
+    return value
+
+
+def with_error(value: float, error: float, digits: int = 4) -> str:
+    """``value ± error`` at ``digits`` significant digits of the value and two of the error, each
+    0 when it is zero up to noise (:func:`portable`)."""
+    value, error = portable(float(value)), portable(float(error))
+    return f"{value:.{digits}g} ± {error:.2g}"
+
+
+def book_table(frame: pd.DataFrame, caption: str, label: str, floatfmt: str = ".4g",
+               zero_below: float = NOISE_FLOOR):
     """A numbered, cross-referencable MyST table (rendered by myst-nb from the output).
 
-    Reference it in the text with ``{numref}`label```.
+    Reference it in the text with ``{numref}`label```. Float cells whose magnitude is below
+    ``zero_below`` (default :data:`NOISE_FLOOR`) print as 0, so that a result that is zero up to
+    noise reads the same on every CPU; pass 0 for a table whose small values are results.
     """
     from IPython.display import Markdown
 
@@ -107,5 +131,5 @@ def book_table(frame: pd.DataFrame, caption: str, label: str, floatfmt: str = ".
         # the caption is the info string of a backtick fence, which ends at a newline and may
         # hold no backtick (CommonMark): the table would silently lose its number and label
         raise ValueError(f"table {label}: a caption must be one line without backticks, got {caption!r}")
-    body = frame.to_markdown(index=False, floatfmt=floatfmt)
+    body = frame.map(lambda value: portable(value, zero_below)).to_markdown(index=False, floatfmt=floatfmt)
     return Markdown(f"```{{table}} {caption}\n:name: {label}\n\n{body}\n```\n")
