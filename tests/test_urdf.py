@@ -89,14 +89,16 @@ def test_imported_forward_kinematics_matches_the_urdf(path, base, tip, rng):
     chain = chain_from_urdf(path, base, tip)
     q = chain.random_configurations(rng, 200)
     position, rotation = pose_differences(chain.forward(q), reference_forward(path, base, tip, _configurations(chain, q)))
-    assert position < 1e-12 and rotation < 1e-12
+    # the import writes 1.57079632679 (UR5) as 90 deg: the URDF's digits cannot tell them apart (5e-12 rad)
+    assert position < 1e-10 and rotation < 1e-10
 
 
 def test_ur5_import_names_limits_and_tool():
     chain = chain_from_urdf(UR5, "base_link", "tool0")
     assert chain.joints == ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
                             "wrist_2_joint", "wrist_3_joint")
-    assert chain.joint_limits["elbow_joint"] == (-3.14159265359, 3.14159265359)
+    # the URDF writes pi as 3.14159265359: its digits cannot tell them apart, so the import says pi (180 deg)
+    assert chain.joint_limits["elbow_joint"] == (-np.pi, np.pi)
     assert [r.target for r in chain.links][-1] == "wrist_3_link"
     p = chain.parameters
     # wrist_3_link -> tool0 is a fixed joint: it is the tool transform, roll -90 deg and y 82.3 mm
@@ -160,16 +162,17 @@ def test_round_trip_urdf_chain_urdf_chain_keeps_forward_kinematics(tmp_path, rng
     first = chain_from_urdf(UR5, "base_link", "tool0")
     values = first.parameters.nominal + rng.normal(0.0, 1e-3, len(first.parameters))  # a calibrated arm
     exported = write_urdf(first, tmp_path / "calibrated.urdf", values)
-    second = chain_from_urdf(exported, "world", "tool")
+    second = chain_from_urdf(exported, "world", "tool0")  # the tip keeps its name (issue 22)
     q = first.random_configurations(rng, 100)
     expected = first.forward(q, values)
+    # the re-import rounds the written numbers to what their 17 digits say (IMPORT_ROUNDING)
     position, rotation = pose_differences(second.forward(q), expected)
-    assert position < 1e-12 and rotation < 1e-12
-    position, rotation = pose_differences(reference_forward(exported, "world", "tool", _configurations(first, q)),
+    assert position < 1e-10 and rotation < 1e-10
+    position, rotation = pose_differences(reference_forward(exported, "world", "tool0", _configurations(first, q)),
                                           expected)
     assert position < 1e-12 and rotation < 1e-12
-    third = chain_from_urdf(write_urdf(second, tmp_path / "again.urdf"), "world", "tool")
-    np.testing.assert_allclose(third.forward(q), expected, atol=1e-12)
+    third = chain_from_urdf(write_urdf(second, tmp_path / "again.urdf"), "world", "tool0")
+    np.testing.assert_allclose(third.forward(q), expected, atol=1e-10)
 
 
 def test_dh_chain_exports_with_joints_about_z(tmp_path, rng):
@@ -232,20 +235,21 @@ def test_mimic_joint_becomes_a_closure(tmp_path, rng):
     assert [(c.type, c.crank_joint, c.multiplier) for c in chain.closures] == [("mimic", "j1", -1.5)]
     q = chain.random_configurations(rng, 50)
     position, rotation = pose_differences(chain.forward(q), reference_forward(path, "base", "l3", _configurations(chain, q)))
-    assert position < 1e-12 and rotation < 1e-12
+    assert position < 1e-10 and rotation < 1e-10
     np.testing.assert_allclose(exact_jacobian(chain, q[:5]), numeric_jacobian(chain, q[:5], scheme="central"),
                                atol=1e-8)
     exported = write_urdf(chain, tmp_path / "out.urdf")
-    np.testing.assert_allclose(chain_from_urdf(exported, "world", "tool").forward(q), chain.forward(q), atol=1e-12)
+    np.testing.assert_allclose(chain_from_urdf(exported, "world", "l3").forward(q), chain.forward(q), atol=1e-10)
 
 
 @pytest.mark.parametrize("change, base, tip, message", [
     ({"j2_type": "floating"}, "base", "l3", r"\[joint j2\] joint 'j2' is floating"),
     ({"j2_type": "planar"}, "base", "l3", r"\[joint j2\] joint 'j2' is planar"),
-    ({"j2_axis": "0 0 2"}, "base", "l3", r"\[joint j2\] joint 'j2' has axis \(0 0 2\), not a unit vector"),
+    ({"j2_axis": "0 0 2"}, "base", "l3", r"\[joint j2 <axis>\] joint 'j2' has axis \(0 0 2\), not a unit vector"),
     ({}, "side", "l3", r"link 'l3' is not below link 'side'.*would branch"),
     ({}, "base", "gripper", r"no link named 'gripper' for the tip"),
-    ({"j2_extra": '<mimic joint="j9"/>'}, "base", "l3", r"joint 'j2' mimics 'j9', which is not an actuated joint"),
+    ({"j2_extra": '<mimic joint="j9"/>'}, "base", "l3", r"\[joint j2 <mimic>\] joint 'j2' mimics 'j9', which is no joint"),
+    ({"j2_extra": '<mimic joint="fixed_end"/>'}, "base", "l3", r"joint 'j2' mimics 'fixed_end', which is not an actuated"),
 ])
 def test_unrepresentable_elements_are_one_line_errors(tmp_path, change, base, tip, message):
     path = _arm(tmp_path, **change)
@@ -253,8 +257,8 @@ def test_unrepresentable_elements_are_one_line_errors(tmp_path, change, base, ti
         chain_from_urdf(path, base, tip)
     text = str(error.value)
     assert "\n" not in text and text.startswith(str(path))
-    if "[joint j2]" in message:
-        assert text.startswith(f"{path}:5:")  # the line of the <joint name="j2"> element
+    if "[joint j2" in message:  # the line of the <joint name="j2"> element, or of its <axis> or <mimic>
+        assert text.startswith(f"{path}:{6 if '<' in message else 5}:")
 
 
 def test_malformed_xml_names_line_and_column(tmp_path):
@@ -348,6 +352,6 @@ def test_import_and_export_commands_write_files_that_load(tmp_path, rng, capsys)
     urdf = tmp_path / "ur5.urdf"
     assert _run("export-urdf", chain_file, "--out", urdf) == 0
     q = chain.random_configurations(rng, 20)
-    position, rotation = pose_differences(reference_forward(urdf, "world", "tool", _configurations(chain, q)),
+    position, rotation = pose_differences(reference_forward(urdf, "world", "tool0", _configurations(chain, q)),
                                           chain.forward(q))
     assert position < 1e-12 and rotation < 1e-12

@@ -144,6 +144,7 @@ class Chain:
     joints (the columns of every ``q``), ``parameters`` the named calibration parameters with nominal
     values, bounds and held flags (SI), ``world_to_base`` and ``tool`` the six-term transforms that
     start and end the chain, ``closures`` the four-bar, parallelogram or mimic joints driven by others.
+    ``urdf`` records the URDF a chain was imported from (``file``, ``sha256``, ``base``, ``tip``), if any.
     """
 
     name: str
@@ -157,6 +158,7 @@ class Chain:
     markers: dict[str, np.ndarray] = field(default_factory=dict)
     source: str = ""
     joint_limits: dict[str, tuple[float, float]] = field(default_factory=dict)
+    urdf: dict[str, str] = field(default_factory=dict)
 
     # ------------------------------------------------------------------ helpers
     def with_held(self, names) -> "Chain":

@@ -56,9 +56,11 @@ AXIS_TOLERANCE = 1e-9
 #: a base or tool quaternion written with 8 decimals is a unit quaternion to about this tolerance
 QUATERNION_TOLERANCE = 1e-6
 #: sizes beyond these are typing errors (SI: m, rad), as in pose tables
-_PLAUSIBLE = {LENGTH: 100.0, ANGLE: 4 * np.pi}
+PLAUSIBLE = {LENGTH: 100.0, ANGLE: 4 * np.pi}
 _TOP_KEYS = {"name", "title", "description", "units", "bounds", "joints", "world_to_base", "links",
-             "tool", "closures", "parameters", "markers", "notes", "joint_limits"}
+             "tool", "closures", "parameters", "markers", "notes", "joint_limits", "urdf"}
+#: keys of ``urdf:``, the URDF a chain was imported from (``linkcal import-urdf`` writes it)
+URDF_RECORD_KEYS = ("file", "sha256", "base", "tip")
 
 
 # ----------------------------------------------------------------- YAML with marks
@@ -147,7 +149,7 @@ class _Reader:
 
     # ---------------------------------------------------------------- terms
     def constant(self, value, kind, where, mark, size_checked: bool = True) -> float:
-        """A finite constant in SI; beyond :data:`_PLAUSIBLE` an error unless not ``size_checked``
+        """A finite constant in SI; beyond :data:`PLAUSIBLE` an error unless not ``size_checked``
         (bounds: calibration checks their size, ``linkcal.calibration.fit.check_bounds``)."""
         if isinstance(value, str) and len(value) > 100:
             raise self.error(f"{quote(value)} is not a number or a quantity", mark, where)
@@ -159,7 +161,7 @@ class _Reader:
             si, _ = parse_quantity(value, self.units or {LENGTH: "m", ANGLE: "rad"}, kind)
         except ValueError as exc:
             raise self.error(str(exc), mark, where) from None
-        if size_checked and abs(si) > _PLAUSIBLE[kind]:
+        if size_checked and abs(si) > PLAUSIBLE[kind]:
             limit = "100 m" if kind == LENGTH else "two turns (720 deg)"
             raise self.error(f"{quote(value)} is implausibly large for a {kind} (at most {limit} in size)",
                              mark, where)
@@ -336,11 +338,29 @@ class _Reader:
         parameters = self.parameters(doc["parameters"], self.mark_of(doc, "parameters"), default_bounds)
         markers = self.markers(doc.get("markers"), self.mark_of(doc, "markers"))
         limits = self.joint_limits(doc.get("joint_limits"), self.mark_of(doc, "joint_limits"), joints, links)
+        urdf = self.urdf_record(doc.get("urdf"), self.mark_of(doc, "urdf"))
         return Chain(
             name=str(doc["name"]), joints=tuple(joints), parameters=parameters, world_to_base=world,
             links=links, tool=tool, closures=closures, title=str(doc.get("title", "")),
-            markers=markers, source=self.source, joint_limits=limits,
+            markers=markers, source=self.source, joint_limits=limits, urdf=urdf,
         )
+
+    def urdf_record(self, doc, mark) -> dict[str, str]:
+        """``urdf: {file, sha256, base, tip}``: where an imported chain came from (export-urdf --into checks it)."""
+        if doc is None:
+            return {}
+        doc = self.mapping(doc, "urdf", mark)
+        for key in doc:
+            if key not in URDF_RECORD_KEYS:
+                raise self.error(f"unknown key {quote(key)}; urdf has {', '.join(URDF_RECORD_KEYS)}",
+                                 self.mark_of(doc, key), f"urdf.{key}")
+        for key in URDF_RECORD_KEYS:
+            if not isinstance(doc.get(key), str) or not doc[key]:
+                raise self.error(f"urdf.{key} must be a non-empty string", self.mark_of(doc, key), f"urdf.{key}")
+        if len(doc["sha256"]) != 64 or any(c not in "0123456789abcdef" for c in doc["sha256"]):
+            raise self.error("urdf.sha256 must be 64 lower-case hexadecimal digits", self.mark_of(doc, "sha256"),
+                             "urdf.sha256")
+        return {key: str(doc[key]) for key in URDF_RECORD_KEYS}
 
     def link(self, row, i, links_doc, joints, closures) -> LinkRow:
         where = f"links[{i}]"

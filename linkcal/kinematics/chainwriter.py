@@ -103,6 +103,9 @@ def chain_text(chain: Chain, values=None, name: str | None = None, title: str | 
     lines += [f"name: {json.dumps(name or chain.name)}"]
     if title or chain.title:
         lines.append(f"title: {json.dumps(title or chain.title)}")
+    if chain.urdf:
+        lines.append("urdf: {" + ", ".join(f"{key}: {json.dumps(chain.urdf[key])}" for key in chain.urdf)
+                     + "}   # the URDF this chain was imported from")
     lines += ["units: {length: mm, angle: deg}   # units of bare numbers below",
               f"joints: [{', '.join(map(_name, chain.joints))}]"]
     limits = chain.joint_limits
