@@ -40,6 +40,8 @@ _PUBLIC = {
     "write_chain": "linkcal.kinematics.chainwriter",
     "chain_from_urdf": "linkcal.kinematics.urdf",
     "write_urdf": "linkcal.kinematics.urdf",
+    "export_urdf_into": "linkcal.kinematics.urdf",
+    "urdf_diff": "linkcal.kinematics.urdf",
     "PoseSet": "linkcal.measurement.poses",
     "read_poses": "linkcal.measurement.poses",
     "write_poses": "linkcal.measurement.poses",
