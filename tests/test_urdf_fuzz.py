@@ -227,3 +227,19 @@ def test_zz_counts():
         pytest.skip("run with the fuzz test")
     print(dict(COUNTS))
     assert COUNTS["rejected"] > 50 and COUNTS["accepted (changed or equal)"] + COUNTS["accepted identically"] > 20
+
+
+def test_a_dtd_with_entities_is_refused_before_anything_expands(tmp_path):
+    text = ARM.replace('<robot name="arm">', '<!DOCTYPE robot [<!ENTITY a "aaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;&a;">]>'
+                                             '\n<robot name="&b;">', 1)
+    error = _refused(tmp_path, text)
+    assert "declares a DTD" in str(error) and error.line == 1
+
+
+def test_an_implausible_world_to_base_is_refused_instead_of_written(tmp_path, capsys):
+    from linkcal.cli.commands import main
+
+    out = tmp_path / "arm.yaml"
+    assert main(["import-urdf", str(_write(tmp_path, ARM)), "--base", "base", "--tip", "l3", "--out", str(out),
+                 "--world-to-base", "1e300,0,0,0,0,0"]) == 2
+    assert "--world-to-base: implausibly large" in capsys.readouterr().err and not out.exists()

@@ -29,11 +29,13 @@ lists what did).
 from __future__ import annotations
 
 import hashlib
+import json
 import math
 import re
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
+from xml.sax.saxutils import quoteattr
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -179,6 +181,9 @@ class UrdfFile:
         except etree.XMLSyntaxError as exc:
             line, column = exc.position
             raise InputError(f"invalid XML: {exc.msg}", self.path, line, column) from None
+        if self.tree.docinfo.internalDTD is not None:
+            raise InputError("the file declares a DTD (<!DOCTYPE ... [...]>): a URDF has none, and its entities "
+                             "could expand without bound", self.path, 1)
         root = self.tree.getroot()
         if root.tag != "robot":
             raise InputError(f"the root element is <{root.tag}>, a URDF's is <robot>", self.path, root.sourceline)
@@ -515,6 +520,10 @@ def chain_from_urdf(path, base: str, tip: str, parameters: str = "correction", w
         world_to_base = np.asarray(world_to_base, dtype=float)
         if world_to_base.shape != (6,) or not np.all(np.isfinite(world_to_base)):
             raise ValueError("world_to_base is six finite numbers: x, y, z, roll, pitch, yaw")
+        limits = np.array([PLAUSIBLE[LENGTH]] * 3 + [PLAUSIBLE[ANGLE]] * 3)
+        if np.any(np.abs(world_to_base) > limits):
+            raise InputError("implausibly large: at most 100 m and two turns (720 deg) in size, as in chain files",
+                             "--world-to-base")
         world_values = dict(zip(("x", "y", "z", "rx", "ry", "rz"), map(float, world_to_base)))
     world = pose("world", world_values, True, note="world to base link")
     tool_values = _folded_pose(fixed) if fixed else dict(zero_pose)
@@ -798,35 +807,46 @@ def _frames(chain: Chain, values, base: str, tip_link: str, tip_from_last: np.nd
     world_xyz, world_rpy = _transform_numbers(world)
     base_xyz, base_rpy = _transform_numbers(invert_transform(world))
     tool_xyz, tool_rpy = _transform_numbers(tool)
+
+    def listed(numbers: str) -> str:
+        return "[" + numbers.replace(" ", ", ") + "]"
+
     yaml_text = (
-        f"# calibrated instrument frames of {chain.name}, written by linkcal export-urdf; x y z in m, URDF roll\n"
-        f"# pitch yaw in rad. world_to_base: the measuring instrument's frame to the base link; tool: the tip\n"
-        f"# link to the calibrated tool (or marker) frame.\n"
-        f"world_to_base: {{parent: {world_link}, child: {base}, xyz: [{world_xyz.replace(' ', ', ')}], "
-        f"rpy: [{world_rpy.replace(' ', ', ')}]}}\n"
-        f"tool: {{parent: {tip_link}, child: {tool_link}, xyz: [{tool_xyz.replace(' ', ', ')}], "
-        f"rpy: [{tool_rpy.replace(' ', ', ')}]}}\n")
+        f"# calibrated instrument frames of {_one_line(chain.name)}, written by linkcal export-urdf; x y z in m,\n"
+        f"# URDF roll pitch yaw in rad. world_to_base: the measuring instrument's frame to the base link;\n"
+        f"# tool: the tip link to the calibrated tool (or marker) frame.\n"
+        f"world_to_base: {{parent: {json.dumps(world_link)}, child: {json.dumps(base)}, xyz: {listed(world_xyz)}, "
+        f"rpy: {listed(world_rpy)}}}\n"
+        f"tool: {{parent: {json.dumps(tip_link)}, child: {json.dumps(tool_link)}, xyz: {listed(tool_xyz)}, "
+        f"rpy: {listed(tool_rpy)}}}\n")
+    world_name, tool_name, base_name, tip_name = map(quoteattr, (world_link, tool_link, base, tip_link))
+    world_joint, tool_joint = quoteattr(world_link + "_joint"), quoteattr(tool_link + "_joint")
     elements = (
-        f'  <link name="{world_link}"/>\n'
-        f'  <joint name="{world_link}_joint" type="fixed">\n'
-        f'    <parent link="{base}"/>\n    <child link="{world_link}"/>\n'
+        f'  <link name={world_name}/>\n'
+        f'  <joint name={world_joint} type="fixed">\n'
+        f'    <parent link={base_name}/>\n    <child link={world_name}/>\n'
         f'    <origin xyz="{base_xyz}" rpy="{base_rpy}"/>\n  </joint>\n'
-        f'  <link name="{tool_link}"/>\n'
-        f'  <joint name="{tool_link}_joint" type="fixed">\n'
-        f'    <parent link="{tip_link}"/>\n    <child link="{tool_link}"/>\n'
+        f'  <link name={tool_name}/>\n'
+        f'  <joint name={tool_joint} type="fixed">\n'
+        f'    <parent link={tip_name}/>\n    <child link={tool_name}/>\n'
         f'    <origin xyz="{tool_xyz}" rpy="{tool_rpy}"/>\n  </joint>\n')
     snippet = (
         f'<?xml version="1.0" encoding="utf-8"?>\n'
-        f'<!-- calibrated instrument frames of {_comment(chain.name)}, written by linkcal export-urdf: a fragment to\n'
-        f'     paste into the robot\'s URDF, where links {_comment(base)} and {_comment(tip_link)} are. The instrument '
-        f'frame is a\n     child of the base link (the inverse of the calibrated world-to-base), so that the '
-        f'base link keeps\n     its parent. -->\n'
-        f'<robot name="{chain.name}_frames">\n{elements}</robot>\n')
+        f'<!-- calibrated instrument frames of {_comment(chain.name)}, written by linkcal export-urdf: a fragment\n'
+        f'     to paste into the robot\'s URDF, where links {_comment(base)} and {_comment(tip_link)} are. The\n'
+        f'     instrument frame is a child of the base link (the inverse of the calibrated world-to-base), so\n'
+        f'     that the base link keeps its parent. -->\n'
+        f'<robot name={quoteattr(chain.name + "_frames")}>\n{elements}</robot>\n')
     return yaml_text, snippet, elements
 
 
 def _comment(text: str) -> str:
-    return text.replace("--", "- -")
+    """``text`` as it may stand in an XML comment (no ``--``), on one line."""
+    return _one_line(text).replace("--", "- -")
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
 
 
 def _offsets_text(chain: Chain, offsets: dict[str, tuple[float, str]], folded: bool) -> str:
@@ -869,8 +889,6 @@ def _start_tags(text: str, tag: str) -> list[tuple[int, int]]:
 
 def _with_attributes(tag_text: str, changed: dict[str, str]) -> str:
     """A start tag's text with attribute values replaced (in their own quotes) or appended."""
-    from xml.sax.saxutils import quoteattr
-
     for name, value in changed.items():
         pattern = re.compile(rf"(\s{re.escape(name)}\s*=\s*)(\"[^\"]*\"|'[^']*')")
         if pattern.search(tag_text):
