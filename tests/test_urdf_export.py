@@ -273,3 +273,40 @@ def test_imported_numbers_carry_no_float_noise():
     # the hand's three fixed joints fold into the tool: 0.107 + 0.1034 m and a -45 deg yaw, nothing else
     assert "tool_z: {nominal: 210.4 mm" in panda and "tool_yaw: {nominal: -45 deg" in panda
     assert "tool_x: {nominal: 0 mm" in panda and "e-" not in panda
+
+
+_MIMIC = """<robot name="pair">
+  <link name="base"/><link name="l1"/><link name="l2"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+    <origin xyz="0 0 0.3" rpy="0.1 0.2 0.3"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0.4 0 0"/><axis xyz="0 0.6 0.8"/><mimic joint="j1" multiplier="-1.5" offset="0.2"/></joint>
+</robot>
+"""
+
+
+def test_a_folded_offset_of_a_mimicked_joint_moves_the_mimic_offset(tmp_path, rng):
+    path = tmp_path / "pair.urdf"
+    path.write_text(_MIMIC)
+    chain = chain_from_urdf(path, "base", "l2", parameters="joint-offsets")
+    values = chain.parameters.nominal.copy()
+    values[chain.parameters.index("j1_offset")] = 0.05
+    export = export_urdf_into(chain, path, values, out=tmp_path / "out.urdf")
+    mimic = ET.parse(tmp_path / "out.urdf").getroot().find("joint[@name='j2']/mimic")
+    assert float(mimic.get("offset")) == pytest.approx(0.2 - 1.5 * 0.05, abs=1e-10)
+    assert {(c.element, c.attribute) for c in export.changes} == {("joint j1 <origin>", "rpy"),
+                                                                  ("joint j2 <mimic>", "offset")}
+    q = chain.random_configurations(rng, 20)
+    independent = _yourdfpy_forward(tmp_path / "out.urdf", [{"j1": v} for v in q[:, 0]], "l2", "base")
+    frames = yaml.safe_load(export.frames_text)
+    world = _pose(frames["world_to_base"]["xyz"], frames["world_to_base"]["rpy"])
+    position, rotation = _differences(world @ independent, chain.forward(q, values))
+    assert position < 1e-9 and rotation < 1e-9
+
+
+def test_offsets_and_frames_options_need_into(tmp_path, capsys):
+    from linkcal.cli.commands import main
+
+    chain_file = write_chain(chain_from_urdf(UR5, "base_link", "tool0"), tmp_path / "ur5.yaml")
+    assert main(["export-urdf", str(chain_file), "--out", str(tmp_path / "x.urdf"), "--frames", "into"]) == 2
+    assert "--frames applies to --into" in capsys.readouterr().err and not (tmp_path / "x.urdf").exists()
