@@ -6,6 +6,8 @@ calibrated file.
 """
 
 import difflib
+import hashlib
+import re
 import shutil
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -177,7 +179,6 @@ def test_export_without_into_keeps_the_imported_names(tmp_path, rng):
 
 def test_an_imported_chain_records_its_urdf_and_export_warns_about_another_file(tmp_path):
     chain = chain_from_urdf(UR5, "base_link", "tool0")
-    import hashlib
     assert chain.urdf == {"file": "ur5_robot.urdf", "sha256": hashlib.sha256(UR5.read_bytes()).hexdigest(),
                           "base": "base_link", "tip": "tool0"}
     again = load_chain(write_chain(chain, tmp_path / "ur5.yaml"))
@@ -217,7 +218,7 @@ def test_an_into_file_that_does_not_fit_the_chain_is_a_one_line_error(edit, mess
     assert main(["export-urdf", str(chain_file), "--into", str(robot), "--out", str(tmp_path / "out.urdf")]) == 2
     error = capsys.readouterr().err
     assert error.count("\n") == 1 and "Traceback" not in error
-    assert error.startswith(f"linkcal: error: {robot}") and pytest.importorskip("re").search(message, error)
+    assert error.startswith(f"linkcal: error: {robot}") and re.search(message, error)
     assert not (tmp_path / "out.urdf").exists()
 
 

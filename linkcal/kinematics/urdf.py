@@ -350,16 +350,19 @@ class UrdfFile:
             self.parent_joint[joint.child] = joint
         finished: set[str] = set()
         for start in self.link_lines:
-            on_path: list[str] = []
+            on_path: dict[str, int] = {}  # link -> its place on the way up from ``start``
             link = start
             while link in self.parent_joint and link not in finished:
                 if link in on_path:
-                    cycle = on_path[on_path.index(link):]
+                    cycle = list(on_path)[on_path[link]:]
                     joints = [self.parent_joint[c] for c in cycle]
                     first = min(joints, key=lambda j: j.line)
-                    raise self.error("joints " + ", ".join(quote(j.name) for j in joints) + " form a cycle (links "
-                                     + " <- ".join(map(quote, cycle + [link])) + "): a URDF is a tree", first)
-                on_path.append(link)
+                    shown = joints if len(joints) <= 6 else joints[:6]
+                    more = "" if len(joints) <= 6 else f" and {len(joints) - 6} more"
+                    raise self.error("joints " + ", ".join(quote(j.name) for j in shown) + more + " form a cycle "
+                                     "(links " + " <- ".join(map(quote, (cycle + [link])[:7])) + ("" if not more else
+                                     " <- ...") + "): a URDF is a tree", first)
+                on_path[link] = len(on_path)
                 link = self.parent_joint[link].parent
             finished.update(on_path)
         roots = [name for name in self.link_lines if name not in self.parent_joint]
