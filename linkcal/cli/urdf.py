@@ -130,7 +130,7 @@ def register(subparsers) -> None:
 
     imp = subparsers.add_parser(
         "import-urdf", help="the serial chain between two links of a URDF as a chain file",
-        description="Read the chain from --base to --tip of a URDF (parsed by yourdfpy) and write it as a chain "
+        description="Read the chain from --base to --tip of a URDF (read with lxml and checked attribute by attribute) and write it as a chain "
                     "file of URDF rows: joint names and limits from the URDF, nominal values from the origins, "
                     "fixed joints folded into the next origin, mimic joints as mimic closures, plus a world-to-base "
                     "and a tool transform of six parameters each. The identifiability report (full-pose rows) "
