@@ -130,11 +130,12 @@ def register(subparsers) -> None:
 
     imp = subparsers.add_parser(
         "import-urdf", help="the serial chain between two links of a URDF as a chain file",
-        description="Read the chain from --base to --tip of a URDF (read with lxml and checked attribute by attribute) and write it as a chain "
-                    "file of URDF rows: joint names and limits from the URDF, nominal values from the origins, "
-                    "fixed joints folded into the next origin, mimic joints as mimic closures, plus a world-to-base "
-                    "and a tool transform of six parameters each. The identifiability report (full-pose rows) "
-                    "proposes which parameters to hold; they are held in the file unless --hold none.")
+        description="Read the chain from --base to --tip of a URDF (read with lxml and checked attribute by "
+                    "attribute) and write it as a chain file of URDF rows: joint names and limits from the URDF, "
+                    "nominal values from the origins, fixed joints folded into the next origin, mimic joints as "
+                    "mimic closures, plus a world-to-base and a tool transform of six parameters each. The "
+                    "identifiability report (with the rows of --measurement) proposes which parameters to hold; "
+                    "they are held in the file unless --hold none.")
     imp.add_argument("urdf", metavar="ROBOT.urdf")
     imp.add_argument("--base", required=True, metavar="LINK", help="the base link (the chain's frame 0)")
     imp.add_argument("--tip", required=True, metavar="LINK", help="the link the tool transform starts from")
