@@ -99,7 +99,7 @@ def test_records_keep_meaningful_digits_only():
     assert recorded_value(4.066e-16) == 0.0
     assert recorded_value(-NOISE_FLOOR / 2) == 0.0
     assert recorded_value(0.21339245781234567) == float(f"{0.21339245781234567:.{RECORD_DIGITS - 1}e}")
-    assert recorded_value(3.2922417569424284e-08) == 3.29224176e-08  # a criterion value is kept
+    assert recorded_value(3.2922417569424284e-08) == 3.29224175694e-08  # a criterion value is kept
     assert recorded_value(float("nan")) is None
     assert recorded_value(7) == 7 and recorded_value("O1") == "O1" and recorded_value(True) is True
 

@@ -60,9 +60,10 @@ STORE_ENV = "LINKCAL_REPRODUCTION_DIR"
 #: check, :mod:`linkcal.book.portability`, compares those of the golden runs across numeric
 #: paths); never the book's store, which holds only default runs
 RECORD_TO_ENV = "LINKCAL_RECORD_TO"
-#: significant digits of a recorded value: more than twice what any thesis table prints (four),
-#: fewer than another CPU's floating-point path leaves unchanged
-RECORD_DIGITS = 9
+#: significant digits of a recorded value: enough that a value equal to the thesis's stays exact
+#: (to 1e-9 relative, the rule of ``exact``), fewer than a double's 17, whose last ones depend on
+#: the CPU's floating-point path
+RECORD_DIGITS = 12
 VERDICTS = ("exact", "within tolerance", "within Monte Carlo error", "differs", "not comparable",
             "not reproduced")
 #: verdicts that count as reproduced
