@@ -11,13 +11,16 @@ line and column.
 
 from __future__ import annotations
 
+import os
+import stat
 from pathlib import Path
 
 import yaml
 
 from linkcal.errors import InputError
+from linkcal.files import file_kind
 
-__all__ = ["StrictLoader", "MAX_YAML_BYTES", "MAX_YAML_DEPTH", "read_text", "load_yaml", "yaml_error"]
+__all__ = ["StrictLoader", "MAX_YAML_BYTES", "MAX_YAML_DEPTH", "read_bytes", "read_text", "load_yaml", "yaml_error"]
 
 #: largest YAML document read, bytes (the largest shipped chain file is a few kB)
 MAX_YAML_BYTES = 4_000_000
@@ -65,23 +68,38 @@ StrictLoader.add_constructor("tag:yaml.org,2002:int", _construct_bounded_number)
 StrictLoader.add_constructor("tag:yaml.org,2002:float", _construct_bounded_number)
 
 
-def read_text(path, what: str = "file", max_bytes: int = MAX_YAML_BYTES) -> str:
-    """The UTF-8 text of ``path`` (a byte-order mark is dropped); one-line :class:`InputError` otherwise.
+def read_bytes(path, what: str = "file", max_bytes: int = MAX_YAML_BYTES, lift: str = "") -> bytes:
+    """The bytes of the regular file ``path``, at most ``max_bytes`` of them; one-line :class:`InputError`
+    otherwise.
 
-    Names the line and column of the first byte that is not UTF-8, and refuses
-    files larger than ``max_bytes`` or that are folders.
+    A folder, device, FIFO or socket is refused before it is opened (``/dev/zero`` never ends, a FIFO
+    without a writer never answers); ``lift`` says how to raise the size limit, where one can.
     """
     path = Path(path)
     source = str(path)
     try:
+        mode = os.stat(path).st_mode
+        if stat.S_ISDIR(mode):
+            raise InputError(f"is a folder, expected a {what}", source)
+        if not stat.S_ISREG(mode):
+            raise InputError(f"is {file_kind(mode)}, expected a {what}: linkcal reads regular files only", source)
         with open(path, "rb") as stream:
             data = stream.read(max_bytes + 1)
-    except IsADirectoryError:
-        raise InputError(f"is a folder, expected a {what}", source) from None
     except OSError as exc:
         raise InputError(f"cannot read {what}: {exc.strerror or exc}", source) from None
     if len(data) > max_bytes:
-        raise InputError(f"{what} larger than {max_bytes} bytes", source)
+        raise InputError(f"{what} larger than the limit of {max_bytes} bytes{lift}", source)
+    return data
+
+
+def read_text(path, what: str = "file", max_bytes: int = MAX_YAML_BYTES) -> str:
+    """The UTF-8 text of ``path`` (a byte-order mark is dropped); one-line :class:`InputError` otherwise.
+
+    Names the line and column of the first byte that is not UTF-8, and refuses
+    files larger than ``max_bytes`` or that are not regular files (:func:`read_bytes`).
+    """
+    source = str(path)
+    data = read_bytes(path, what, max_bytes)
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:

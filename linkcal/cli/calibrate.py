@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -17,35 +16,22 @@ from linkcal.cli.args import (add_chain_arguments, add_poses_argument, chain_fro
                               default_recording_from_args, finite_float, non_negative_int,
                               poses_from_args)
 from linkcal.errors import InputError
+from linkcal.files import check_output
 
-__all__ = ["register", "check_writable"]
+__all__ = ["register"]
 
 #: default share of the poses that calibrate when nothing else verifies (thesis 5.2.2)
 DEFAULT_SPLIT = 0.7
 _RMS_COLUMNS = (("translation_mm", "mm"), ("rotation_deg", "deg"), ("distance_mm", "mm"), ("angle_deg", "deg"))
 
 
-def check_writable(path, flag: str = "--out") -> Path:
-    """Check, before any work, that a file can be written at ``path`` (its folder is created if missing).
+def _input_files(args) -> list:
+    """The files ``calibrate`` reads, which its ``--out`` must not replace."""
+    from linkcal.measurement.logs import ENCODER_FILE, RECORDING_FILE, TRACKER_FILE
 
-    Raises InputError when ``path`` is a folder, lies under a file, or its
-    nearest existing folder does not accept new files (read-only, /proc).
-    """
-    path = Path(path)
-    if path.is_dir():
-        raise InputError(f"{path} is a folder; give a file name", flag)
-    folder = path.parent
-    while not folder.exists():
-        folder = folder.parent
-    if not folder.is_dir():
-        raise InputError(f"cannot write {path}: {folder} is a file, not a folder", flag)
-    try:  # the only reliable test (permissions, read-only mounts, pseudo file systems) is to try
-        with tempfile.NamedTemporaryFile(dir=folder, prefix=".linkcal-check-"):
-            pass
-    except OSError as exc:
-        raise InputError(f"cannot write {path}: {folder} does not accept new files ({exc.strerror or exc})",
-                         flag) from None
-    return path
+    logs = [] if args.data is None else [Path(args.data) / name for name in (ENCODER_FILE, TRACKER_FILE,
+                                                                             RECORDING_FILE)]
+    return [args.chain, args.poses, args.verify, *logs]
 
 
 def _resolve_split(args) -> float:
@@ -98,7 +84,7 @@ def _command_calibrate(args) -> int:
     chain = chain_from_args(args)
     split = _resolve_split(args)
     if args.out:
-        check_writable(args.out)
+        check_output(args.out, _input_files(args), "--out")
     poses, filtering = _read_inputs(args, chain)
     calibration, verification = split_pose_set(poses, split, np.random.default_rng(args.seed))
     if args.verify is not None:

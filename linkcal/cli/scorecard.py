@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import io
 import json
 from pathlib import Path
 
-from linkcal.files import write_text_atomic
+from linkcal.files import check_output, write_bytes_atomic, write_text_atomic
 
 __all__ = ["register"]
 
@@ -15,6 +16,9 @@ def _command_scorecard(args) -> int:
 
     from linkcal.book import scorecard
 
+    for output, flag in ((args.cells, "--cells"), (args.figure, "--figure")):
+        if output:
+            check_output(output, flag=flag)
     records, executed = scorecard.collect(execute=not args.no_execute)
     cells = scorecard.score(records)
     table = scorecard.summary(cells)
@@ -32,10 +36,10 @@ def _command_scorecard(args) -> int:
         ax = draw_scorecard(table)
         ax.figure.tight_layout()
         path = Path(args.figure)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        temporary = path.with_name(f".{path.stem}.tmp{path.suffix}")
-        ax.figure.savefig(temporary, metadata={"Date": None} if path.suffix == ".svg" else None)
-        temporary.replace(path)
+        image = io.BytesIO()
+        ax.figure.savefig(image, format=path.suffix.lstrip(".").lower() or None,
+                          metadata={"Date": None} if path.suffix == ".svg" else None)
+        write_bytes_atomic(path, image.getvalue())
         plt.close(ax.figure)
     totals = {v: int(table[v].sum()) for v in scorecard.VERDICTS}
     if args.json:

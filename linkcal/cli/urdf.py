@@ -16,6 +16,7 @@ import numpy as np
 
 from linkcal.cli.args import non_negative_int, parse_number
 from linkcal.errors import InputError
+from linkcal.files import check_output
 
 __all__ = ["register"]
 
@@ -28,12 +29,11 @@ def _six_numbers(text: str) -> np.ndarray:
 
 
 def _command_import(args) -> int:
-    from linkcal.cli.calibrate import check_writable
     from linkcal.identification.identifiability import identifiability_report
     from linkcal.kinematics.chainwriter import write_chain
     from linkcal.kinematics.urdf import chain_from_urdf
 
-    out = check_writable(args.out)
+    out = check_output(args.out, [args.urdf], "--out")
     world = None
     if args.world_to_base is not None:
         world = args.world_to_base.copy()
@@ -66,11 +66,10 @@ def _command_import(args) -> int:
 
 
 def _command_export(args) -> int:
-    from linkcal.cli.calibrate import check_writable
     from linkcal.kinematics.chainfile import load_chain
     from linkcal.kinematics.urdf import write_urdf
 
-    out = check_writable(args.out)
+    out = check_output(args.out, [args.chain], "--out")
     chain = load_chain(args.chain)
     write_urdf(chain, out, robot_name=args.robot_name,
                header=f"written by linkcal export-urdf from {chain.source or chain.name}")

@@ -137,11 +137,24 @@ def report_memory_bytes(chain: Chain, n_poses: int, method: str = "exact", measu
     return int(4 * jacobian + transforms)
 
 
+def _right_singular(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Singular values ``(n,)`` (zeros appended when there are fewer rows than columns) and the whole
+    right factor ``Vᵀ`` ``(n, n)`` of an ``(m, n)`` matrix, in O(m·n) memory.
+
+    A full V is needed only when there are fewer rows than columns; the left factor is never
+    formed (a full U of 20,000 six-row poses would be 107 GiB).
+    """
+    if matrix.shape[0] >= matrix.shape[1]:
+        s, vt = np.linalg.svd(matrix, full_matrices=False, compute_uv=True)[1:]
+        return s, vt
+    _, s, vt = np.linalg.svd(matrix, full_matrices=True)
+    return np.concatenate([s, np.zeros(matrix.shape[1] - s.size)]), vt
+
+
 def null_space(matrix, rtol: float = DEFAULT_RTOL) -> np.ndarray:
     """Orthonormal basis ``(n_columns, k)`` of the numerical null space."""
     matrix = np.asarray(matrix, dtype=float)
-    # a full V is needed only when there are fewer rows than columns; a full U never is
-    _, s, vt = np.linalg.svd(matrix, full_matrices=matrix.shape[0] < matrix.shape[1])
+    s, vt = _right_singular(matrix)
     rank = int(np.sum(s > s[0] * rtol)) if s.size else 0
     return vt[rank:].T
 
@@ -189,8 +202,7 @@ def dependent_relations(matrix, names, rtol: float = DEFAULT_RTOL, order=None) -
     order = list(reversed(range(len(names)))) if order is None else list(order)
     norms = np.linalg.norm(matrix, axis=0)
     norms[norms == 0] = 1.0
-    _, s, vt = np.linalg.svd(matrix / norms, full_matrices=True)
-    s = np.concatenate([s, np.zeros(matrix.shape[1] - s.size)])
+    s, vt = _right_singular(matrix / norms)
     accuracy = s[rank] / s[rank - 1] if rank > 0 else 0.0
     reduced = _reduced_row_echelon(vt[rank:][:, order], tolerance=max(1e-8, 1e3 * accuracy))
     relations = []

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import csv
 import io
+import os
 import re
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -38,7 +39,7 @@ import yaml
 from linkcal.errors import InputError, quote
 from linkcal.files import write_text_atomic
 from linkcal.measurement.tracker import END_EFFECTOR_TOOL, REFERENCE_TOOL
-from linkcal.yamlinput import load_yaml, read_text
+from linkcal.yamlinput import load_yaml, read_bytes, read_text
 
 __all__ = ["ENCODER_FILE", "TRACKER_FILE", "RECORDING_FILE", "TRACKER_COLUMNS",
            "STATUSES", "OK", "MISSING", "OUT_OF_VOLUME", "EncoderLog", "TrackerLog", "Recording",
@@ -160,6 +161,22 @@ class Recording:
 
 
 # ----------------------------------------------------------------------- CSV parsing
+#: default largest CSV table or log read, MB (100,000 full poses take about 15 MB; parsing takes ~10x in memory)
+MAX_TABLE_MB = 256
+#: environment variable that sets another limit, in MB
+TABLE_LIMIT_VARIABLE = "LINKCAL_MAX_TABLE_MB"
+
+
+def max_table_bytes() -> int:
+    """The largest table read, bytes: ``$LINKCAL_MAX_TABLE_MB`` (a whole number of MB) or :data:`MAX_TABLE_MB`."""
+    text = os.environ.get(TABLE_LIMIT_VARIABLE, "").strip()
+    if not text:
+        return MAX_TABLE_MB * 10**6
+    if not (text.isascii() and text.isdigit()) or int(text) == 0:
+        raise InputError(f"expected a positive whole number of MB, got {quote(text)}", TABLE_LIMIT_VARIABLE)
+    return int(text) * 10**6
+
+
 def read_csv_rows(path) -> tuple[list[str], list[list[str]], np.ndarray]:
     """A CSV file's header, data rows (lists of strings) and the 1-based file line of each row.
 
@@ -171,10 +188,9 @@ def read_csv_rows(path) -> tuple[list[str], list[list[str]], np.ndarray]:
     """
     path = Path(path)
     source = str(path)
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise InputError(f"cannot read file: {exc.strerror}", source) from None
+    limit = max_table_bytes()
+    data = read_bytes(path, "file", limit, f" ({limit / 1e6:g} MB; raise it with the environment variable "
+                                           f"{TABLE_LIMIT_VARIABLE}=MB)")
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -204,9 +220,11 @@ def read_csv_rows(path) -> tuple[list[str], list[list[str]], np.ndarray]:
 
 def check_unique_columns(header, source: str) -> None:
     """Raise :class:`InputError` at the second occurrence of a repeated column name."""
+    seen = set()  # one pass: a 200,000-column header is checked in linear time, not quadratic
     for position, name in enumerate(header, start=1):
-        if header.index(name) != position - 1:
+        if name in seen:
             raise InputError(f"column {quote(name)} appears twice", source, line=1, column=position, where=name)
+        seen.add(name)
 
 
 def check_row_widths(header, body, lines: np.ndarray, source: str) -> None:

@@ -1,0 +1,250 @@
+"""Nothing a user types can damage a file, hang or crash (issue 25).
+
+Device nodes and FIFOs are private ones made in ``tmp_path`` (the tests run as root; the
+real ``/dev`` nodes are never touched).
+"""
+
+import errno
+import os
+import stat
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from linkcal.cli.commands import main
+from linkcal.errors import InputError
+from linkcal.files import check_output, write_text_atomic
+
+HERE = Path(__file__).parent
+PUMA = HERE.parent / "data" / "models" / "textbook" / "puma560.yaml"
+UR5 = HERE.parent / "data" / "urdf" / "ur5_robot.urdf"
+
+
+def _one_error_line(capsys) -> str:
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("linkcal: error:") and "Traceback" not in err, err
+    return err
+
+
+def _null_device(path: Path) -> Path:
+    """A private character device with /dev/null's numbers (1, 3)."""
+    os.mknod(path, 0o600 | stat.S_IFCHR, os.makedev(1, 3))
+    return path
+
+
+def _fifo(path: Path) -> Path:
+    os.mkfifo(path)
+    return path
+
+
+def _folder(path: Path) -> Path:
+    path.mkdir()
+    return path
+
+
+def _link_to_device(path: Path) -> Path:
+    device = _null_device(path.with_name("device"))
+    path.symlink_to(device)
+    return path
+
+
+# ------------------------------------------------------------------ writers refuse what is not a regular file
+@pytest.mark.parametrize("make, kind", [(_null_device, "character device"), (_fifo, "FIFO"), (_folder, "folder"),
+                                        (_link_to_device, "character device")])
+def test_export_urdf_refuses_a_target_that_is_not_a_regular_file_and_leaves_it(tmp_path, capsys, make, kind):
+    target = make(tmp_path / "target")
+    before = os.stat(target)
+    assert main(["export-urdf", str(PUMA), "--out", str(target)]) == 2
+    assert kind in _one_error_line(capsys)
+    after = os.stat(target)
+    assert stat.S_IFMT(after.st_mode) == stat.S_IFMT(before.st_mode) and after.st_ino == before.st_ino
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == []
+
+
+@pytest.mark.parametrize("make", [_null_device, _fifo, _link_to_device])
+def test_the_writer_itself_refuses_a_device_or_fifo(tmp_path, make):
+    target = make(tmp_path / "target")
+    with pytest.raises(InputError, match="regular files only"):
+        write_text_atomic(target, "text\n")
+    assert not stat.S_ISREG(os.stat(target).st_mode)
+
+
+def test_a_link_to_a_regular_file_is_written_through_and_stays_a_link(tmp_path):
+    real = tmp_path / "real.txt"
+    real.write_text("old\n")
+    link = tmp_path / "link.txt"
+    link.symlink_to(real)
+    write_text_atomic(link, "new\n")
+    assert link.is_symlink() and real.read_text() == "new\n"
+
+
+# ------------------------------------------------------------------ an output onto the command's own input
+def test_export_urdf_onto_its_input_chain_file_is_refused(tmp_path, capsys):
+    chain = tmp_path / "chain.yaml"
+    chain.write_bytes(PUMA.read_bytes())
+    for out in (chain, tmp_path / "." / "chain.yaml"):
+        assert main(["export-urdf", str(chain), "--out", str(out)]) == 2
+        assert "input" in _one_error_line(capsys)
+    link = tmp_path / "link.yaml"
+    link.symlink_to(chain)
+    assert main(["export-urdf", str(chain), "--out", str(link)]) == 2
+    _one_error_line(capsys)
+    assert chain.read_bytes() == PUMA.read_bytes()
+
+
+def test_import_urdf_onto_its_input_urdf_is_refused(tmp_path, capsys):
+    robot = tmp_path / "robot.urdf"
+    robot.write_bytes(UR5.read_bytes())
+    assert main(["import-urdf", str(robot), "--base", "base_link", "--tip", "tool0", "--out", str(robot)]) == 2
+    assert "input" in _one_error_line(capsys)
+    assert robot.read_bytes() == UR5.read_bytes()
+
+
+def test_calibrate_onto_its_input_chain_or_pose_table_is_refused(tmp_path, capsys):
+    chain = tmp_path / "chain.yaml"
+    chain.write_bytes(PUMA.read_bytes())
+    poses = tmp_path / "poses.csv"
+    poses.write_text("q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad,x_mm,y_mm,z_mm\n0,0,0,0,0,0,1,2,3\n")
+    for out in (chain, poses):
+        before = out.read_bytes()
+        assert main(["calibrate", "--chain", str(chain), "--poses", str(poses), "--out", str(out)]) == 2
+        assert "input" in _one_error_line(capsys)
+        assert out.read_bytes() == before
+
+
+# ------------------------------------------------------------------ failed writes: one line, old file intact
+def _fail_with(error):
+    def fail(*args, **kwargs):
+        raise error
+    return fail
+
+
+@pytest.mark.parametrize("where, error", [
+    ("fsync", OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))),
+    ("replace", PermissionError(errno.EACCES, os.strerror(errno.EACCES))),
+    ("replace", OSError(errno.EROFS, os.strerror(errno.EROFS))),
+])
+def test_export_urdf_failing_to_write_is_one_line_and_keeps_the_old_file(tmp_path, capsys, monkeypatch, where,
+                                                                           error):
+    out = tmp_path / "robot.urdf"
+    out.write_text("the old file\n")
+    monkeypatch.setattr(os, where, _fail_with(error))
+    assert main(["export-urdf", str(PUMA), "--out", str(out)]) == 2
+    assert error.strerror in _one_error_line(capsys)
+    monkeypatch.undo()
+    assert out.read_text() == "the old file\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["robot.urdf"]  # no temporary file left
+
+
+def test_a_full_private_device_is_refused_before_any_work(tmp_path, capsys):
+    full = tmp_path / "full"
+    os.mknod(full, 0o600 | stat.S_IFCHR, os.makedev(1, 7))  # /dev/full's numbers
+    assert main(["import-urdf", str(UR5), "--base", "base_link", "--tip", "tool0", "--out", str(full)]) == 2
+    assert "character device" in _one_error_line(capsys)
+    assert stat.S_ISCHR(os.stat(full).st_mode)
+
+
+def test_an_interrupted_write_keeps_the_old_file_and_no_temporary(tmp_path, monkeypatch):
+    out = tmp_path / "out.txt"
+    out.write_text("old\n")
+    monkeypatch.setattr(os, "fsync", _fail_with(KeyboardInterrupt()))
+    with pytest.raises(KeyboardInterrupt):
+        write_text_atomic(out, "new\n")
+    monkeypatch.undo()
+    assert out.read_text() == "old\n" and [p.name for p in tmp_path.iterdir()] == ["out.txt"]
+
+
+def test_check_output_refuses_a_path_under_a_file(tmp_path):
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(InputError, match="--out"):
+        check_output(tmp_path / "file" / "out.yaml", flag="--out")
+
+
+# ------------------------------------------------------------------ bounded work
+class _CountedName(str):
+    """A column name that counts the equality comparisons made with it."""
+
+    comparisons = 0
+
+    def __eq__(self, other):
+        _CountedName.comparisons += 1
+        return str.__eq__(self, other)
+
+    __hash__ = str.__hash__
+
+
+def test_the_duplicate_column_check_is_linear_not_quadratic():
+    from linkcal.measurement.logs import check_unique_columns
+
+    n = 3000
+    header = [_CountedName(f"c{i}") for i in range(n)] + [_CountedName("c7")]
+    _CountedName.comparisons = 0
+    with pytest.raises(InputError) as caught:
+        check_unique_columns(header, "wide.csv")
+    assert caught.value.column == n + 1 and "'c7' appears twice" in str(caught.value)
+    assert _CountedName.comparisons < 10 * n  # list.index per column made about n²/2 = 4.5 million
+
+
+def test_a_table_of_200000_columns_is_refused_with_its_first_repeated_column(tmp_path):
+    from linkcal.kinematics.chainfile import load_chain
+    from linkcal.measurement.poses import read_poses
+
+    table = tmp_path / "wide.csv"
+    table.write_text(",".join(["qw"] * 200_000) + "\n" + ",".join(["1"] * 200_000) + "\n")
+    with pytest.raises(InputError) as caught:
+        read_poses(table, load_chain(PUMA))
+    assert caught.value.column == 2 and "appears twice" in str(caught.value)
+
+
+def test_dependent_relations_never_forms_the_left_factor(monkeypatch):
+    from linkcal.identification import identifiability
+
+    rng = np.random.default_rng(1)
+    m = 3000
+    matrix = rng.normal(size=(m, 4))
+    matrix = np.column_stack([matrix, 2.0 * matrix[:, 0] - matrix[:, 1]])  # e = 2 a - b
+    largest = []
+    svd = np.linalg.svd
+
+    def spy(a, *args, **kwargs):
+        out = svd(a, *args, **kwargs)
+        largest.append(max(np.size(part) for part in (out if isinstance(out, tuple) else (out,))))
+        return out
+
+    monkeypatch.setattr(np.linalg, "svd", spy)
+    relations = identifiability.dependent_relations(matrix, list("abcde"))
+    assert max(largest) <= m * 5  # a full U would hold m² = 9 million entries
+    assert len(relations) == 1 and set(relations[0]) == {"a", "b", "e"}
+    coefficients = relations[0]
+    norms = np.linalg.norm(matrix, axis=0)
+    combination = sum(c * matrix[:, "abcde".index(k)] / norms["abcde".index(k)] for k, c in coefficients.items())
+    assert np.abs(combination).max() < 1e-9
+
+
+@pytest.mark.parametrize("make, kind", [(_null_device, "character device"), (_fifo, "FIFO")])
+def test_readers_refuse_devices_and_fifos_before_opening_them(tmp_path, capsys, make, kind):
+    source = make(tmp_path / "poses.csv")
+    assert main(["rank", "--chain", str(PUMA), "--poses", str(source)]) == 2  # a FIFO would block forever
+    assert kind in _one_error_line(capsys)
+    assert main(["pose", "--chain", str(source), "--joints", "0"]) == 2
+    assert kind in _one_error_line(capsys)
+
+
+def test_a_table_over_the_size_limit_is_refused_naming_the_limit_and_how_to_lift_it(tmp_path, capsys,
+                                                                                    monkeypatch):
+    table = tmp_path / "poses.csv"
+    header = "q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad\n"
+    table.write_text(header + "0,0,0,0,0,0\n" * 200_000)  # 2.4 MB
+    monkeypatch.setenv("LINKCAL_MAX_TABLE_MB", "1")
+    assert main(["rank", "--chain", str(PUMA), "--poses", str(table)]) == 2
+    err = _one_error_line(capsys)
+    assert "limit of 1000000 bytes" in err and "LINKCAL_MAX_TABLE_MB" in err
+    monkeypatch.setenv("LINKCAL_MAX_TABLE_MB", "3")
+    from linkcal.kinematics.chainfile import load_chain
+    from linkcal.measurement.poses import read_poses
+
+    assert len(read_poses(table, load_chain(PUMA))) == 200_000
