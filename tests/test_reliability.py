@@ -248,3 +248,113 @@ def test_a_table_over_the_size_limit_is_refused_naming_the_limit_and_how_to_lift
     from linkcal.measurement.poses import read_poses
 
     assert len(read_poses(table, load_chain(PUMA))) == 200_000
+
+
+# ------------------------------------------------------------------ Ctrl-C: one line, exit 130, nothing partial
+_LAUNCHER = """
+import os, signal, sys, time
+signal.signal(signal.SIGINT, signal.default_int_handler)  # as from a terminal, whatever the suite inherited
+{patch}
+from linkcal.cli.commands import main
+sys.exit(main(sys.argv[1:]))
+"""
+_WAIT = """
+def wait(*args, **kwargs):
+    print("ready", flush=True)
+    time.sleep(120)
+"""
+
+
+@pytest.mark.parametrize("patch, arguments", [
+    ("import linkcal.identification.identifiability as target\ntarget.identifiability_report = wait",
+     ["rank", "--chain", str(PUMA)]),
+    ("os.fsync = wait", ["export-urdf", str(PUMA), "--out", "OUT"]),  # interrupted inside the write
+])
+def test_ctrl_c_is_one_line_exit_130_and_leaves_the_old_output(tmp_path, patch, arguments):
+    import signal
+
+    out = tmp_path / "robot.urdf"
+    out.write_text("the old file\n")
+    arguments = [str(out) if a == "OUT" else a for a in arguments]
+    process = subprocess.Popen([sys.executable, "-c", _LAUNCHER.format(patch=_WAIT + patch), *arguments],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               env=os.environ | {"PYTHONPATH": str(HERE.parent)})
+    try:
+        assert process.stdout.readline() == "ready\n"
+        process.send_signal(signal.SIGINT)
+        _, err = process.communicate(timeout=60)
+    finally:
+        process.kill()
+    assert process.returncode == 130
+    assert err == "linkcal: interrupted (Ctrl-C)\n"
+    assert out.read_text() == "the old file\n" and [p.name for p in tmp_path.iterdir()] == ["robot.urdf"]
+
+
+# ------------------------------------------------------------------ one number grammar, one plausibility rule
+NUMBER_STRINGS = ["12", "-0.5", "+.5", "1e-3", "7.", "١٢", "１２", "1_0", "nan", "inf", "-inf", "0x10", "1e",
+                  "--1", "", "1 2", "²"]
+
+
+@pytest.mark.parametrize("text", NUMBER_STRINGS)
+def test_the_command_line_pose_tables_and_chain_files_accept_the_same_numbers(tmp_path, text):
+    import argparse
+
+    from linkcal.cli.args import parse_number
+    from linkcal.kinematics.units import LENGTH, parse_quantity
+    from linkcal.measurement.logs import Columns
+
+    verdicts = {}
+    try:
+        verdicts["command line"] = parse_number(text)
+    except argparse.ArgumentTypeError:
+        verdicts["command line"] = None
+    try:
+        verdicts["table"] = float(Columns("t.csv", ["x"], {"x": [text]}, np.array([2])).floats("x")[0])
+    except InputError:
+        verdicts["table"] = None
+    try:
+        verdicts["chain file"] = parse_quantity(f"{text} m", {LENGTH: "m"}, LENGTH)[0]
+    except ValueError:
+        verdicts["chain file"] = None
+    assert len(set(verdicts.values())) == 1, verdicts
+    assert (verdicts["table"] is None) == (text not in ("12", "-0.5", "+.5", "1e-3", "7."))
+
+
+@pytest.mark.parametrize("seed", ["١٢", "１２", "1_0"])
+def test_non_ascii_digits_are_refused_on_the_command_line(capsys, seed):
+    with pytest.raises(SystemExit) as caught:
+        main(["rank", "--model", "1", "--seed", seed])
+    assert caught.value.code == 2 and "is not a number" in capsys.readouterr().err
+
+
+def test_a_joint_angle_a_pose_table_refuses_is_refused_by_pose(tmp_path, capsys):
+    from linkcal.kinematics.chainfile import load_chain
+    from linkcal.measurement.poses import read_poses
+
+    table = tmp_path / "poses.csv"
+    table.write_text("q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad\n1e300,0,0,0,0,0\n")
+    with pytest.raises(InputError, match="implausibly large"):
+        read_poses(table, load_chain(PUMA))
+    assert main(["pose", "--chain", str(PUMA), "--joints", "1e300,0,0,0,0,0"]) == 2
+    assert "implausibly large for an angle" in _one_error_line(capsys)
+    assert main(["pose", "--chain", str(PUMA), "--joints", "721,0,0,0,0,0", "--degrees"]) == 2
+    _one_error_line(capsys)
+    assert main(["pose", "--chain", str(PUMA), "--joints", "719,0,0,0,0,0", "--degrees"]) == 0
+
+
+@pytest.mark.parametrize("option, value", [("--world-to-base", "1e300,0,0,0,0,0"), ("--world-to-base", "0,0,0,0,0,800"),
+                                           ("--length-bound-mm", "1e308"), ("--angle-bound-deg", "1e308")])
+def test_import_urdf_refuses_values_its_own_chain_file_would_refuse(tmp_path, capsys, option, value):
+    out = tmp_path / "arm.yaml"
+    with pytest.raises(SystemExit) as caught:
+        main(["import-urdf", str(UR5), "--base", "base_link", "--tip", "tool0", "--out", str(out), option, value])
+    assert caught.value.code == 2 and not out.exists()
+    assert capsys.readouterr().err.count("\n") == 1
+
+
+def test_import_urdf_estimates_the_report_and_refuses_a_billion_poses(tmp_path, capsys):
+    out = tmp_path / "arm.yaml"
+    assert main(["import-urdf", str(UR5), "--base", "base_link", "--tip", "tool0", "--out", str(out),
+                 "--poses", "1e9"]) == 2
+    err = _one_error_line(capsys)
+    assert "--poses" in err and "MB" in err and "--memory-limit-mb" in err and not out.exists()

@@ -16,14 +16,15 @@ import sys
 from pathlib import Path
 
 from linkcal.errors import InputError
+from linkcal.kinematics.units import NUMBER_PATTERN, PLAUSIBLE, TO_SI
 
-__all__ = ["LinkcalParser", "parse_number", "finite_float", "positive_float", "non_negative_float",
+__all__ = ["LinkcalParser", "parse_number", "plausible_number", "finite_float", "positive_float", "non_negative_float",
            "float_range", "positive_int", "non_negative_int", "int_range", "add_chain_arguments",
            "chain_from_args", "add_poses_argument", "poses_from_args", "add_measurement_argument",
-           "measurement_for", "check_limit"]
+           "measurement_for", "check_limit", "REPORT_MEMORY_LIMIT_MB"]
 
-#: the one number grammar of the command line
-NUMBER = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?")
+#: the command line's number grammar: the one of tables and chain files (ASCII digits only)
+NUMBER = re.compile(NUMBER_PATTERN)
 #: an option's value that argparse would take for an option: a minus, then a digit or ".digit"
 _NEGATIVE_VALUE = re.compile(r"-\.?\d")
 
@@ -60,6 +61,18 @@ def parse_number(text: str) -> float:
     value = float(stripped)
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"{text!r} is out of range")
+    return value
+
+
+def plausible_number(text: str, kind: str, unit: str) -> float:
+    """A number in ``unit`` (a length or angle unit of :data:`~linkcal.kinematics.units.TO_SI`) no larger
+    than chain files and pose tables accept (:data:`~linkcal.kinematics.units.PLAUSIBLE`), else
+    :class:`argparse.ArgumentTypeError`; the value is returned in ``unit``."""
+    value = parse_number(text)
+    limit = PLAUSIBLE[kind] / TO_SI[kind][unit]
+    if abs(value) > limit:
+        raise argparse.ArgumentTypeError(f"{text.strip()!r} is implausibly large for {'an' if kind[0] in 'aeiou' else 'a'} {kind} in {unit} "
+                                         f"(at most {limit:g} {unit} in size)")
     return value
 
 
@@ -110,6 +123,10 @@ positive_float = float_range(0.0, low_open=True)
 non_negative_float = float_range(0.0)
 positive_int = int_range(1)
 non_negative_int = int_range(0)
+
+
+#: default ``--memory-limit-mb`` of the identifiability report (``rank``, ``import-urdf``)
+REPORT_MEMORY_LIMIT_MB = 2000.0
 
 
 def check_limit(estimate: float, limit: float, what: str, unit: str, source: str, lift: str) -> None:

@@ -20,11 +20,12 @@ from linkcal.cli import selection as selection_cli
 from linkcal.cli import batch as batch_cli
 from linkcal.cli import scorecard as scorecard_cli
 from linkcal.cli import urdf as urdf_cli
-from linkcal.cli.args import (LinkcalParser, add_chain_arguments, add_measurement_argument, add_poses_argument,
-                              chain_from_args, check_limit, float_range, measurement_for, parse_number,
+from linkcal.cli.args import (REPORT_MEMORY_LIMIT_MB, LinkcalParser, add_chain_arguments, add_measurement_argument, add_poses_argument,
+                              chain_from_args, check_limit, float_range, measurement_for, plausible_number,
                               int_range, poses_from_args, positive_float, positive_int, non_negative_int)
 from linkcal.errors import InputError, LinkcalError
 from linkcal.kinematics.transforms import euler_zyx_from_transform
+from linkcal.kinematics.units import ANGLE, LENGTH
 
 __all__ = ["main"]
 
@@ -36,12 +37,14 @@ def _parse_joints(text: str, chain, degrees: bool) -> np.ndarray:
                          f"({','.join(chain.joints)}), got {len(parts)}", "--joints")
     values = []
     for column, part in enumerate(parts, start=1):
+        revolute = chain.joint_kind(chain.joints[column - 1]) == "revolute"
         try:
-            values.append(parse_number(part))
+            value = plausible_number(part, ANGLE if revolute else LENGTH,
+                                     ("deg" if degrees else "rad") if revolute else "m")
         except argparse.ArgumentTypeError as exc:
             raise InputError(str(exc), "--joints", column=column, where=chain.joints[column - 1]) from None
-    q = np.array(values)
-    return np.radians(q) if degrees else q
+        values.append(np.radians(value) if degrees and revolute else value)  # prismatic joints stay metres
+    return np.array(values)
 
 
 def _command_pose(args) -> int:
@@ -71,10 +74,6 @@ def _command_pose(args) -> int:
     with np.printoptions(precision=6, suppress=True):
         print(tool2world)
     return 0
-
-
-#: default limit of ``rank --memory-limit-mb``
-RANK_MEMORY_LIMIT_MB = 2000.0
 
 
 def _command_rank(args) -> int:
@@ -183,8 +182,8 @@ def build_parser() -> argparse.ArgumentParser:
     rank.add_argument("--step", type=float_range(0.0, 0.1, low_open=True), default=None,
                       help="finite-difference step of --method numeric, SI units (default eps^(1/3), "
                            "about 6e-6, with a central difference)")
-    rank.add_argument("--memory-limit-mb", type=positive_float, default=RANK_MEMORY_LIMIT_MB, metavar="MB",
-                      help=f"refuse a report estimated to need more memory (default {RANK_MEMORY_LIMIT_MB:g})")
+    rank.add_argument("--memory-limit-mb", type=positive_float, default=REPORT_MEMORY_LIMIT_MB, metavar="MB",
+                      help=f"refuse a report estimated to need more memory (default {REPORT_MEMORY_LIMIT_MB:g})")
     rank.add_argument("--json", action="store_true",
                       help='one JSON object with "n_parameters", "rank", "rank_J", "rank_JtJ", '
                            '"dependent_groups", "held_constant", "singular_values", "rtol", "step", '
@@ -215,11 +214,19 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: exit code of a command stopped by Ctrl-C (128 + SIGINT, as shells report it)
+INTERRUPTED_EXIT_CODE = 130
+
+
 def main(argv=None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
     try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
         return args.handler(args)
+    except KeyboardInterrupt:
+        # every writer replaces its file only when complete, so nothing partial is left behind
+        print("linkcal: interrupted (Ctrl-C)", file=sys.stderr)
+        return INTERRUPTED_EXIT_CODE
     except LinkcalError as exc:
         print(f"linkcal: error: {exc}", file=sys.stderr)
         return 2

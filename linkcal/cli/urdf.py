@@ -14,9 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from linkcal.cli.args import non_negative_int, parse_number
+from linkcal.cli.args import check_limit, float_range, non_negative_int, plausible_number
 from linkcal.errors import InputError
 from linkcal.files import check_output
+from linkcal.kinematics.units import ANGLE, LENGTH, PLAUSIBLE, TO_SI
 
 __all__ = ["register"]
 
@@ -25,11 +26,12 @@ def _six_numbers(text: str) -> np.ndarray:
     parts = [p.strip() for p in text.split(",")]
     if len(parts) != 6:
         raise argparse.ArgumentTypeError(f"expected six comma-separated numbers X,Y,Z,ROLL,PITCH,YAW, got {len(parts)}")
-    return np.array([parse_number(p) for p in parts])
+    return np.array([plausible_number(p, LENGTH if i < 3 else ANGLE, "mm" if i < 3 else "deg")
+                     for i, p in enumerate(parts)])
 
 
 def _command_import(args) -> int:
-    from linkcal.identification.identifiability import identifiability_report
+    from linkcal.identification.identifiability import identifiability_report, report_memory_bytes
     from linkcal.kinematics.chainwriter import write_chain
     from linkcal.kinematics.urdf import chain_from_urdf
 
@@ -41,6 +43,8 @@ def _command_import(args) -> int:
         world[3:] = np.radians(world[3:])
     chain = chain_from_urdf(args.urdf, args.base, args.tip, parameters=args.parameters, world_to_base=world,
                             length_bound=args.length_bound_mm * 1e-3, angle_bound=np.radians(args.angle_bound_deg))
+    check_limit(report_memory_bytes(chain, args.poses) / 1e6, args.memory_limit_mb,
+                f"the identifiability report on {args.poses} poses", "MB", "--poses", "--memory-limit-mb")
     report = identifiability_report(chain, n_poses=args.poses, seed=args.seed)
     held = report.held_constant if args.hold == "proposed" else []
     chain = chain.with_held(held)
@@ -82,7 +86,7 @@ def _command_export(args) -> int:
 
 def register(subparsers) -> None:
     """Add the ``import-urdf`` and ``export-urdf`` subcommands."""
-    from linkcal.cli.args import int_range, positive_float
+    from linkcal.cli.args import REPORT_MEMORY_LIMIT_MB, int_range, positive_float
     from linkcal.kinematics.urdf import PARAMETERISATIONS
 
     imp = subparsers.add_parser(
@@ -106,13 +110,15 @@ def register(subparsers) -> None:
                           "(URDF roll-pitch-yaw); default identity")
     imp.add_argument("--hold", choices=("proposed", "none"), default="proposed",
                      help="hold the parameters the identifiability report proposes (default) or none")
-    imp.add_argument("--length-bound-mm", type=positive_float, default=10.0, metavar="MM",
+    imp.add_argument("--length-bound-mm", type=float_range(0.0, PLAUSIBLE[LENGTH] / TO_SI[LENGTH]["mm"], low_open=True), default=10.0, metavar="MM",
                      help="allowed change of each length parameter in calibration (default 10 mm)")
-    imp.add_argument("--angle-bound-deg", type=positive_float, default=float(np.degrees(0.1)), metavar="DEG",
+    imp.add_argument("--angle-bound-deg", type=float_range(0.0, PLAUSIBLE[ANGLE] / TO_SI[ANGLE]["deg"], low_open=True), default=float(np.degrees(0.1)), metavar="DEG",
                      help="allowed change of each angle parameter in calibration (default 5.73 deg = 0.1 rad)")
     imp.add_argument("--poses", type=int_range(1), default=120, metavar="N",
                      help="random configurations of the identifiability report (default 120)")
     imp.add_argument("--seed", type=non_negative_int, default=0, help="seed of those configurations (default 0)")
+    imp.add_argument("--memory-limit-mb", type=positive_float, default=REPORT_MEMORY_LIMIT_MB, metavar="MB",
+                     help=f"refuse a report estimated to need more memory (default {REPORT_MEMORY_LIMIT_MB:g})")
     imp.add_argument("--json", action="store_true", help="print one JSON object")
     imp.set_defaults(handler=_command_import)
 

@@ -39,7 +39,7 @@ from linkcal.kinematics.chain import CLOSURE_TYPES, LINK_KEYS, POSE6_KEYS, Chain
 from linkcal.errors import InputError, quote
 from linkcal.kinematics.fourbar import BRANCHES
 from linkcal.kinematics.parameters import ParameterSet
-from linkcal.kinematics.units import ANGLE, LENGTH, parse_quantity
+from linkcal.kinematics.units import ANGLE, LENGTH, PLAUSIBLE, parse_quantity
 from linkcal.yamlinput import StrictLoader, load_yaml, read_text
 
 __all__ = ["load_chain", "chain_from_text"]
@@ -55,8 +55,6 @@ _URDF_ROW_KEYS = {"from", "to", "origin", "correction", "axis", "theta", "d"}
 AXIS_TOLERANCE = 1e-9
 #: a base or tool quaternion written with 8 decimals is a unit quaternion to about this tolerance
 QUATERNION_TOLERANCE = 1e-6
-#: sizes beyond these are typing errors (SI: m, rad), as in pose tables
-_PLAUSIBLE = {LENGTH: 100.0, ANGLE: 4 * np.pi}
 _TOP_KEYS = {"name", "title", "description", "units", "bounds", "joints", "world_to_base", "links",
              "tool", "closures", "parameters", "markers", "notes", "joint_limits"}
 
@@ -147,7 +145,7 @@ class _Reader:
 
     # ---------------------------------------------------------------- terms
     def constant(self, value, kind, where, mark, size_checked: bool = True) -> float:
-        """A finite constant in SI; beyond :data:`_PLAUSIBLE` an error unless not ``size_checked``
+        """A finite constant in SI; beyond :data:`~linkcal.kinematics.units.PLAUSIBLE` an error unless not ``size_checked``
         (bounds: calibration checks their size, ``linkcal.calibration.fit.check_bounds``)."""
         if isinstance(value, str) and len(value) > 100:
             raise self.error(f"{quote(value)} is not a number or a quantity", mark, where)
@@ -159,7 +157,7 @@ class _Reader:
             si, _ = parse_quantity(value, self.units or {LENGTH: "m", ANGLE: "rad"}, kind)
         except ValueError as exc:
             raise self.error(str(exc), mark, where) from None
-        if size_checked and abs(si) > _PLAUSIBLE[kind]:
+        if size_checked and abs(si) > PLAUSIBLE[kind]:
             limit = "100 m" if kind == LENGTH else "two turns (720 deg)"
             raise self.error(f"{quote(value)} is implausibly large for a {kind} (at most {limit} in size)",
                              mark, where)

@@ -11,7 +11,7 @@ import re
 
 import numpy as np
 
-__all__ = ["LENGTH", "ANGLE", "TO_SI", "DISPLAY_UNIT", "parse_quantity", "to_display", "from_display"]
+__all__ = ["NUMBER_PATTERN", "PLAUSIBLE", "LENGTH", "ANGLE", "TO_SI", "DISPLAY_UNIT", "parse_quantity", "to_display", "from_display"]
 
 LENGTH = "length"
 ANGLE = "angle"
@@ -25,8 +25,17 @@ TO_SI = {
 #: units used for tables, plots and command-line output
 DISPLAY_UNIT = {LENGTH: "mm", ANGLE: "deg"}
 
-# no overlapping repetitions (\d+\.?\d* backtracks quadratically on a long field that does not match)
-_QUANTITY = re.compile(r"^\s*([-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?)\s*([a-z]*)\s*$")
+#: the one number grammar of everything linkcal reads (tables, chain files, the command line): an optional
+#: sign, ASCII digits (``\d`` would take Arabic-Indic or full-width ones), optional decimals and exponent;
+#: no digit separators, nan, inf or hexadecimal. No overlapping repetitions (``\d+\.?\d*`` backtracks
+#: quadratically on a long field that does not match).
+NUMBER_PATTERN = r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
+
+#: largest plausible size of a value in SI (100 m, two turns): anything larger is a unit mistake or a typo,
+#: refused alike in chain files, pose tables and on the command line
+PLAUSIBLE = {LENGTH: 100.0, ANGLE: 4 * math.pi}
+
+_QUANTITY = re.compile(rf"^\s*({NUMBER_PATTERN})\s*([a-z]*)\s*$")
 
 
 def unit_kind(unit: str) -> str | None:

@@ -38,6 +38,7 @@ import yaml
 
 from linkcal.errors import InputError, quote
 from linkcal.files import write_text_atomic
+from linkcal.kinematics.units import NUMBER_PATTERN
 from linkcal.measurement.tracker import END_EFFECTOR_TOOL, REFERENCE_TOOL
 from linkcal.yamlinput import load_yaml, read_bytes, read_text
 
@@ -332,7 +333,7 @@ class Columns:
 
 #: the number grammar of every linkcal table (see :class:`Columns`)
 # (unambiguous alternatives: a failing match of a 100,000-digit field must not backtrack quadratically)
-_NUMBER = re.compile(r"[ \t]*[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?[ \t]*")
+_NUMBER = re.compile(rf"[ \t]*{NUMBER_PATTERN}[ \t]*")
 _INTEGER = re.compile(r"[ \t]*[+-]?[0-9]+[ \t]*")
 
 

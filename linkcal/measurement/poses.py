@@ -32,6 +32,7 @@ import numpy as np
 from linkcal.errors import InputError, quote
 from linkcal.kinematics.chain import Chain
 from linkcal.kinematics.transforms import euler_zyx_from_transform
+from linkcal.kinematics.units import ANGLE, LENGTH, PLAUSIBLE
 from linkcal.measurement.logs import (QUATERNION_COLUMNS, Columns, check_row_widths, check_unique_columns,
                                       columns_by_name, format_values, read_csv_rows, read_unit_quaternions,
                                       write_csv_lines)
@@ -48,8 +49,8 @@ LENGTH_UNITS = {"m": 1.0, "mm": 1e-3}
 ANGLE_UNITS = {"rad": 1.0, "deg": np.pi / 180}
 #: the unit suffixes a joint column may carry, by joint kind
 JOINT_UNITS = {"revolute": ANGLE_UNITS, "prismatic": LENGTH_UNITS}
-#: largest plausible size of a value in SI units: anything larger is a unit mistake or a typo
-_PLAUSIBLE = {"revolute": 4 * np.pi, "prismatic": 100.0, "position": 100.0}
+#: largest plausible size of a value in SI units by column kind (one rule with chain files and the command line)
+_PLAUSIBLE = {"revolute": PLAUSIBLE[ANGLE], "prismatic": PLAUSIBLE[LENGTH], "position": PLAUSIBLE[LENGTH]}
 #: decimals written per unit: finer than any encoder or tracker resolves
 _DECIMALS = {"rad": 12, "deg": 10, "m": 9, "mm": 6, "quaternion": 12}
 _AXES = ("x", "y", "z")
