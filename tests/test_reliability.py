@@ -358,3 +358,67 @@ def test_import_urdf_estimates_the_report_and_refuses_a_billion_poses(tmp_path, 
                  "--poses", "1e9"]) == 2
     err = _one_error_line(capsys)
     assert "--poses" in err and "MB" in err and "--memory-limit-mb" in err and not out.exists()
+
+
+# ------------------------------------------------------------------ names
+@pytest.mark.parametrize("name", ["arm\x00", "arm\nrobot", "a\x1b[31mred", "\x7f", "  "])
+def test_a_robot_name_with_a_control_character_is_one_line(tmp_path, capsys, name):
+    out = tmp_path / "robot.urdf"
+    with pytest.raises(SystemExit) as caught:
+        main(["export-urdf", str(PUMA), "--out", str(out), "--robot-name", name])
+    assert caught.value.code == 2 and not out.exists()
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--robot-name" in err
+
+
+def test_a_printable_robot_name_is_written(tmp_path):
+    import xml.etree.ElementTree as ET
+
+    out = tmp_path / "robot.urdf"
+    assert main(["export-urdf", str(PUMA), "--out", str(out), "--robot-name", "bras de Müller"]) == 0
+    assert ET.parse(out).getroot().get("name") == "bras de Müller"
+
+
+# ------------------------------------------------------------------ select warns as calibrate refuses
+def _identical_poses(tmp_path, n=30) -> Path:
+    table = tmp_path / "same.csv"
+    table.write_text("q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad\n" + "0.1,0.2,0.3,0.4,0.5,0.6\n" * n)
+    return table
+
+
+def test_select_on_identical_poses_warns_on_stderr_and_in_json_naming_the_groups(tmp_path, capsys):
+    import json
+
+    table = _identical_poses(tmp_path)
+    assert main(["select", "--chain", str(PUMA), "--poses", str(table), "--keep", "10", "--search",
+                 "elimination", "--json"]) == 0
+    captured = capsys.readouterr()
+    warnings = json.loads(captured.out)["warnings"]
+    assert [w.split(" (")[0] for w in warnings] == ["the pool", "the selected poses"]
+    assert captured.err.count("linkcal: warning:") == 2 and "dependent groups: {" in captured.err
+    # the premise: identical poses give at most six independent rows, fewer than the free parameters
+    from linkcal.kinematics.chainfile import load_chain
+
+    assert int(load_chain(PUMA).parameters.free.sum()) > 6
+
+
+def test_select_on_varied_poses_of_an_identifiable_chain_gives_no_warning(tmp_path, capsys):
+    import json
+
+    from linkcal.identification.identifiability import identifiability_report
+    from linkcal.kinematics.chainfile import load_chain
+    from linkcal.kinematics.chainwriter import write_chain
+
+    chain = load_chain(PUMA)
+    q = chain.random_configurations(np.random.default_rng(3), 60)
+    held = identifiability_report(chain, q=q).held_constant  # what `rank` proposes to hold
+    assert held
+    held_chain = write_chain(chain.with_held(held), tmp_path / "held.yaml")
+    table = tmp_path / "varied.csv"
+    table.write_text("q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad\n"
+                     + "".join(",".join(f"{v:.12f}" for v in row) + "\n" for row in q))
+    for chain_file, warned in ((PUMA, True), (held_chain, False)):
+        assert main(["select", "--chain", str(chain_file), "--poses", str(table), "--keep", "30", "--search",
+                     "elimination", "--json"]) == 0
+        captured = capsys.readouterr()
+        assert bool(json.loads(captured.out)["warnings"]) == warned == ("warning" in captured.err)

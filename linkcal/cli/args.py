@@ -13,12 +13,13 @@ import argparse
 import math
 import re
 import sys
+import unicodedata
 from pathlib import Path
 
 from linkcal.errors import InputError
 from linkcal.kinematics.units import NUMBER_PATTERN, PLAUSIBLE, TO_SI
 
-__all__ = ["LinkcalParser", "parse_number", "plausible_number", "finite_float", "positive_float", "non_negative_float",
+__all__ = ["LinkcalParser", "parse_number", "plausible_number", "printable_name", "finite_float", "positive_float", "non_negative_float",
            "float_range", "positive_int", "non_negative_int", "int_range", "add_chain_arguments",
            "chain_from_args", "add_poses_argument", "poses_from_args", "add_measurement_argument",
            "measurement_for", "check_limit", "REPORT_MEMORY_LIMIT_MB"]
@@ -74,6 +75,18 @@ def plausible_number(text: str, kind: str, unit: str) -> float:
         raise argparse.ArgumentTypeError(f"{text.strip()!r} is implausibly large for {'an' if kind[0] in 'aeiou' else 'a'} {kind} in {unit} "
                                          f"(at most {limit:g} {unit} in size)")
     return value
+
+
+def printable_name(text: str) -> str:
+    """``type=``: a non-empty name without control characters (line breaks, tabs, NUL, escapes), which no
+    file linkcal writes (YAML, URDF's XML) could hold or show faithfully."""
+    bad = next((c for c in text if unicodedata.category(c) in ("Cc", "Cs")), None)
+    if bad is not None:
+        raise argparse.ArgumentTypeError(f"{text!r} holds the control character U+{ord(bad):04X}; use printable "
+                                         "characters only")
+    if not text.strip():
+        raise argparse.ArgumentTypeError("a name cannot be empty or blank")
+    return text
 
 
 def finite_float(text: str) -> float:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import sys
 
 import numpy as np
 
@@ -52,6 +53,21 @@ def _configurations(poses, chain, index):
     return table[[c for c in ("id", "line", "tracker_line") if c in table.columns] + joint_columns]
 
 
+def _identification_warnings(chain, q, pool, selected, measurement) -> list[str]:
+    """Warnings for a pool or a selection whose poses do not identify every free parameter (as calibrate
+    refuses such poses), naming the dependent groups."""
+    from linkcal.identification.identifiability import unidentified_groups
+
+    warnings = []
+    for what, rows in (("the pool", pool), ("the selected poses", selected)):
+        groups = unidentified_groups(chain, q[rows], measurement)
+        if groups:
+            listed = "; ".join("{" + ", ".join(g) + "}" for g in groups)
+            warnings.append(f"{what} ({len(rows)} poses) do not identify every free parameter of {chain.name}, "
+                            f"so a calibration on them would be refused; dependent groups: {listed}")
+    return warnings
+
+
 def _command_select(args) -> int:
     from linkcal.selection.search import draw_pool, pool_generator, pose_information, search_evaluations, select
 
@@ -86,6 +102,9 @@ def _command_select(args) -> int:
         out["pool_lines"] = candidates.tracker_line[pool].astype(int).tolist()
         if args.poses is None:
             out["pool_tracker_lines"] = out["pool_lines"]
+    out["warnings"] = _identification_warnings(chain, candidates.q, pool, pool[result.selected], measurement)
+    for warning in out["warnings"]:
+        print(f"linkcal: warning: {warning}", file=sys.stderr)
     if args.json:
         print(json.dumps(out, allow_nan=False))
         return 0

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from linkcal.cli.args import check_limit, float_range, non_negative_int, plausible_number
+from linkcal.cli.args import check_limit, float_range, non_negative_int, plausible_number, printable_name
 from linkcal.errors import InputError
 from linkcal.files import check_output
 from linkcal.kinematics.units import ANGLE, LENGTH, PLAUSIBLE, TO_SI
@@ -131,6 +131,6 @@ def register(subparsers) -> None:
                     "chain file and are written as 0.")
     exp.add_argument("chain", metavar="CHAIN.yaml", help="a chain file (format: data/README.md)")
     exp.add_argument("--out", required=True, metavar="ROBOT.urdf")
-    exp.add_argument("--robot-name", metavar="NAME", help="the <robot name> (default: the chain's name)")
+    exp.add_argument("--robot-name", type=printable_name, metavar="NAME", help="the <robot name> (default: the chain's name)")
     exp.add_argument("--json", action="store_true", help="print one JSON object")
     exp.set_defaults(handler=_command_export)

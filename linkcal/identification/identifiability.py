@@ -20,7 +20,7 @@ from linkcal.kinematics.chain import Chain
 
 __all__ = ["DEFAULT_RTOL", "DEFAULT_STEP", "DEFAULT_SCHEME", "MEASUREMENT_ROWS", "GROUP_THRESHOLD",
            "finite_difference_rtol", "measurement_blocks", "report_memory_bytes", "numerical_rank", "null_space",
-           "dependent_relations", "dependent_groups", "removal_test", "propose_held", "IdentifiabilityReport",
+           "unidentified_groups", "dependent_relations", "dependent_groups", "removal_test", "propose_held", "IdentifiabilityReport",
            "identifiability_report", "method_ranks", "rank_versus_step", "serial_minimal_count"]
 
 #: default relative singular-value tolerance for ranks of exact Jacobians
@@ -244,6 +244,22 @@ def dependent_groups(matrix, names, rtol: float = DEFAULT_RTOL,
         if name in involved:
             groups.setdefault(find(name), []).append(name)
     return sorted(groups.values(), key=lambda g: names.index(g[0]))
+
+
+def unidentified_groups(chain: Chain, q, measurement: str = "pose", rtol: float = DEFAULT_RTOL) -> list[list[str]]:
+    """The chain's free parameters that the configurations ``q`` do not identify, as dependent groups
+    (empty when they identify every free parameter); the test a calibration applies to its poses
+    (thesis 4.1): the rank of the exact Jacobian's free columns, scaled to unit norm, with ``rtol``.
+    """
+    free = chain.parameters.free
+    names = [n for n, f in zip(chain.parameters.names, free) if f]
+    blocks = measurement_blocks(chain, np.atleast_2d(q), method="exact", measurement=measurement)[..., free]
+    matrix = blocks.reshape(-1, len(names))
+    norms = np.linalg.norm(matrix, axis=0)
+    scaled = matrix / np.where(norms == 0, 1.0, norms)
+    if numerical_rank(scaled, rtol) == len(names):
+        return []
+    return dependent_groups(scaled, names, rtol) or [names]
 
 
 def removal_test(matrix, names, rtol: float = DEFAULT_RTOL) -> dict[str, bool]:
