@@ -17,7 +17,7 @@ import pytest
 
 from linkcal.cli.commands import main
 from linkcal.errors import InputError
-from linkcal.files import check_output, write_text_atomic
+from linkcal.files import write_text_atomic
 
 HERE = Path(__file__).parent
 PUMA = HERE.parent / "data" / "models" / "textbook" / "puma560.yaml"
@@ -88,7 +88,7 @@ def test_export_urdf_onto_its_input_chain_file_is_refused(tmp_path, capsys):
     chain.write_bytes(PUMA.read_bytes())
     for out in (chain, tmp_path / "." / "chain.yaml"):
         assert main(["export-urdf", str(chain), "--out", str(out)]) == 2
-        assert "input" in _one_error_line(capsys)
+        assert "is also this command's input" in _one_error_line(capsys)
     link = tmp_path / "link.yaml"
     link.symlink_to(chain)
     assert main(["export-urdf", str(chain), "--out", str(link)]) == 2
@@ -100,7 +100,7 @@ def test_import_urdf_onto_its_input_urdf_is_refused(tmp_path, capsys):
     robot = tmp_path / "robot.urdf"
     robot.write_bytes(UR5.read_bytes())
     assert main(["import-urdf", str(robot), "--base", "base_link", "--tip", "tool0", "--out", str(robot)]) == 2
-    assert "input" in _one_error_line(capsys)
+    assert "is also this command's input" in _one_error_line(capsys)
     assert robot.read_bytes() == UR5.read_bytes()
 
 
@@ -112,7 +112,7 @@ def test_calibrate_onto_its_input_chain_or_pose_table_is_refused(tmp_path, capsy
     for out in (chain, poses):
         before = out.read_bytes()
         assert main(["calibrate", "--chain", str(chain), "--poses", str(poses), "--out", str(out)]) == 2
-        assert "input" in _one_error_line(capsys)
+        assert "is also this command's input" in _one_error_line(capsys)
         assert out.read_bytes() == before
 
 
@@ -159,6 +159,8 @@ def test_an_interrupted_write_keeps_the_old_file_and_no_temporary(tmp_path, monk
 
 
 def test_check_output_refuses_a_path_under_a_file(tmp_path):
+    from linkcal.files import check_output
+
     (tmp_path / "file").write_text("x")
     with pytest.raises(InputError, match="--out"):
         check_output(tmp_path / "file" / "out.yaml", flag="--out")
