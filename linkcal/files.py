@@ -139,6 +139,8 @@ def write_bytes_atomic(path, data: bytes) -> Path:
 
 def write_text_atomic(path, text: str) -> Path:
     """Write ``text`` (UTF-8) to ``path`` with :func:`write_bytes_atomic`."""
+    if not isinstance(text, str):
+        raise TypeError(f"expected text (str), got {type(text).__name__}")
     return write_bytes_atomic(path, text.encode("utf-8"))
 
 
