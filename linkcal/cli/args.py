@@ -17,10 +17,10 @@ import unicodedata
 from pathlib import Path
 
 from linkcal.errors import InputError
-from linkcal.kinematics.units import NUMBER_PATTERN, PLAUSIBLE, TO_SI
+from linkcal.kinematics.units import ANGLE, NUMBER_PATTERN, PLAUSIBLE, TO_SI
 
-__all__ = ["LinkcalParser", "parse_number", "plausible_number", "printable_name", "finite_float", "positive_float", "non_negative_float",
-           "float_range", "positive_int", "non_negative_int", "int_range", "add_chain_arguments",
+__all__ = ["LinkcalParser", "parse_number", "plausible_number", "printable_name", "finite_float", "positive_float",
+           "non_negative_float", "float_range", "positive_int", "non_negative_int", "int_range", "add_chain_arguments",
            "chain_from_args", "add_poses_argument", "poses_from_args", "add_measurement_argument",
            "measurement_for", "check_limit", "REPORT_MEMORY_LIMIT_MB"]
 
@@ -72,7 +72,8 @@ def plausible_number(text: str, kind: str, unit: str) -> float:
     value = parse_number(text)
     limit = PLAUSIBLE[kind] / TO_SI[kind][unit]
     if abs(value) > limit:
-        raise argparse.ArgumentTypeError(f"{text.strip()!r} is implausibly large for {'an' if kind[0] in 'aeiou' else 'a'} {kind} in {unit} "
+        article = "an" if kind == ANGLE else "a"
+        raise argparse.ArgumentTypeError(f"{text.strip()!r} is implausibly large for {article} {kind} in {unit} "
                                          f"(at most {limit:g} {unit} in size)")
     return value
 

@@ -20,8 +20,8 @@ from linkcal.cli import selection as selection_cli
 from linkcal.cli import batch as batch_cli
 from linkcal.cli import scorecard as scorecard_cli
 from linkcal.cli import urdf as urdf_cli
-from linkcal.cli.args import (REPORT_MEMORY_LIMIT_MB, LinkcalParser, add_chain_arguments, add_measurement_argument, add_poses_argument,
-                              chain_from_args, check_limit, float_range, measurement_for, plausible_number,
+from linkcal.cli.args import (REPORT_MEMORY_LIMIT_MB, LinkcalParser, add_chain_arguments, add_measurement_argument,
+                              add_poses_argument, chain_from_args, check_limit, float_range, measurement_for, plausible_number,
                               int_range, poses_from_args, positive_float, positive_int, non_negative_int)
 from linkcal.errors import InputError, LinkcalError
 from linkcal.kinematics.transforms import euler_zyx_from_transform

@@ -110,9 +110,12 @@ def register(subparsers) -> None:
                           "(URDF roll-pitch-yaw); default identity")
     imp.add_argument("--hold", choices=("proposed", "none"), default="proposed",
                      help="hold the parameters the identifiability report proposes (default) or none")
-    imp.add_argument("--length-bound-mm", type=float_range(0.0, PLAUSIBLE[LENGTH] / TO_SI[LENGTH]["mm"], low_open=True), default=10.0, metavar="MM",
+    # no larger than a chain file accepts (100 m, 720 deg), so the written file reads back
+    imp.add_argument("--length-bound-mm", type=float_range(0.0, PLAUSIBLE[LENGTH] / TO_SI[LENGTH]["mm"], low_open=True),
+                     default=10.0, metavar="MM",
                      help="allowed change of each length parameter in calibration (default 10 mm)")
-    imp.add_argument("--angle-bound-deg", type=float_range(0.0, PLAUSIBLE[ANGLE] / TO_SI[ANGLE]["deg"], low_open=True), default=float(np.degrees(0.1)), metavar="DEG",
+    imp.add_argument("--angle-bound-deg", type=float_range(0.0, PLAUSIBLE[ANGLE] / TO_SI[ANGLE]["deg"], low_open=True),
+                     default=float(np.degrees(0.1)), metavar="DEG",
                      help="allowed change of each angle parameter in calibration (default 5.73 deg = 0.1 rad)")
     imp.add_argument("--poses", type=int_range(1), default=120, metavar="N",
                      help="random configurations of the identifiability report (default 120)")
@@ -131,6 +134,7 @@ def register(subparsers) -> None:
                     "chain file and are written as 0.")
     exp.add_argument("chain", metavar="CHAIN.yaml", help="a chain file (format: data/README.md)")
     exp.add_argument("--out", required=True, metavar="ROBOT.urdf")
-    exp.add_argument("--robot-name", type=printable_name, metavar="NAME", help="the <robot name> (default: the chain's name)")
+    exp.add_argument("--robot-name", type=printable_name, metavar="NAME",
+                     help="the <robot name> (default: the chain's name)")
     exp.add_argument("--json", action="store_true", help="print one JSON object")
     exp.set_defaults(handler=_command_export)
