@@ -232,7 +232,7 @@ def test_export_refuses_to_overwrite_its_input(tmp_path, capsys):
     shutil.copy(UR5, copy)
     assert main(["export-urdf", str(chain_file), "--into", str(copy), "--out", str(copy)]) == 2
     assert chain_file.read_text() == before and copy.read_bytes() == UR5.read_bytes()
-    assert "is an input of the command" in capsys.readouterr().err
+    assert "is also this command's input" in capsys.readouterr().err
 
 
 # ------------------------------------------------------------------ import-urdf levels and rounding (issue 21)

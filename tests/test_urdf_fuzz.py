@@ -141,9 +141,11 @@ def test_robot_name_with_a_control_character_is_refused(tmp_path, capsys):
     from linkcal.kinematics.chainwriter import write_chain
 
     chain_file = write_chain(chain_from_urdf(_write(tmp_path, ARM), "base", "l3"), tmp_path / "arm.yaml")
-    assert main(["export-urdf", str(chain_file), "--out", str(tmp_path / "x.urdf"), "--robot-name", "a\x07b"]) == 2
+    with pytest.raises(SystemExit) as exited:  # refused by the argument parser, before any work
+        main(["export-urdf", str(chain_file), "--out", str(tmp_path / "x.urdf"), "--robot-name", "a\x07b"])
+    assert exited.value.code == 2
     error = capsys.readouterr().err
-    assert error.count("\n") == 1 and "--robot-name: 'a\\x07b' is not a usable name" in error
+    assert error.count("\n") == 1 and "--robot-name: 'a\\x07b' holds the control character U+0007" in error
     assert not (tmp_path / "x.urdf").exists()
 
 
@@ -239,6 +241,9 @@ def test_an_implausible_world_to_base_is_refused_instead_of_written(tmp_path, ca
     from linkcal.cli.commands import main
 
     out = tmp_path / "arm.yaml"
-    assert main(["import-urdf", str(_write(tmp_path, ARM)), "--base", "base", "--tip", "l3", "--out", str(out),
-                 "--world-to-base", "1e300,0,0,0,0,0"]) == 2
-    assert "--world-to-base: implausibly large" in capsys.readouterr().err and not out.exists()
+    with pytest.raises(SystemExit) as exited:  # refused by the argument parser, before any work
+        main(["import-urdf", str(_write(tmp_path, ARM)), "--base", "base", "--tip", "l3", "--out", str(out),
+              "--world-to-base", "1e300,0,0,0,0,0"])
+    assert exited.value.code == 2
+    error = capsys.readouterr().err
+    assert "--world-to-base: '1e300' is implausibly large" in error and not out.exists()

@@ -13,17 +13,19 @@ import argparse
 import math
 import re
 import sys
+import unicodedata
 from pathlib import Path
 
 from linkcal.errors import InputError
+from linkcal.kinematics.units import ANGLE, NUMBER_PATTERN, PLAUSIBLE, TO_SI
 
-__all__ = ["LinkcalParser", "parse_number", "finite_float", "positive_float", "non_negative_float",
-           "float_range", "positive_int", "non_negative_int", "int_range", "add_chain_arguments",
+__all__ = ["LinkcalParser", "parse_number", "plausible_number", "printable_name", "finite_float", "positive_float",
+           "non_negative_float", "float_range", "positive_int", "non_negative_int", "int_range", "add_chain_arguments",
            "chain_from_args", "add_poses_argument", "poses_from_args", "add_measurement_argument",
-           "measurement_for", "check_limit"]
+           "measurement_for", "check_limit", "REPORT_MEMORY_LIMIT_MB"]
 
-#: the one number grammar of the command line
-NUMBER = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?")
+#: the command line's number grammar: the one of tables and chain files (ASCII digits only)
+NUMBER = re.compile(NUMBER_PATTERN)
 #: an option's value that argparse would take for an option: a minus, then a digit or ".digit"
 _NEGATIVE_VALUE = re.compile(r"-\.?\d")
 
@@ -61,6 +63,31 @@ def parse_number(text: str) -> float:
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"{text!r} is out of range")
     return value
+
+
+def plausible_number(text: str, kind: str, unit: str) -> float:
+    """A number in ``unit`` (a length or angle unit of :data:`~linkcal.kinematics.units.TO_SI`) no larger
+    than chain files and pose tables accept (:data:`~linkcal.kinematics.units.PLAUSIBLE`), else
+    :class:`argparse.ArgumentTypeError`; the value is returned in ``unit``."""
+    value = parse_number(text)
+    limit = PLAUSIBLE[kind] / TO_SI[kind][unit]
+    if abs(value) > limit:
+        article = "an" if kind == ANGLE else "a"
+        raise argparse.ArgumentTypeError(f"{text.strip()!r} is implausibly large for {article} {kind} in {unit} "
+                                         f"(at most {limit:g} {unit} in size)")
+    return value
+
+
+def printable_name(text: str) -> str:
+    """``type=``: a non-empty name without control characters (line breaks, tabs, NUL, escapes), which no
+    file linkcal writes (YAML, URDF's XML) could hold or show faithfully."""
+    bad = next((c for c in text if unicodedata.category(c) in ("Cc", "Cs")), None)
+    if bad is not None:
+        raise argparse.ArgumentTypeError(f"{text!r} holds the control character U+{ord(bad):04X}; use printable "
+                                         "characters only")
+    if not text.strip():
+        raise argparse.ArgumentTypeError("a name cannot be empty or blank")
+    return text
 
 
 def finite_float(text: str) -> float:
@@ -110,6 +137,10 @@ positive_float = float_range(0.0, low_open=True)
 non_negative_float = float_range(0.0)
 positive_int = int_range(1)
 non_negative_int = int_range(0)
+
+
+#: default ``--memory-limit-mb`` of the identifiability report (``rank``, ``import-urdf``)
+REPORT_MEMORY_LIMIT_MB = 2000.0
 
 
 def check_limit(estimate: float, limit: float, what: str, unit: str, source: str, lift: str) -> None:

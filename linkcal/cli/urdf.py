@@ -15,8 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from linkcal.cli.args import non_negative_int, parse_number
+from linkcal.cli.args import check_limit, float_range, non_negative_int, plausible_number, printable_name
 from linkcal.errors import InputError
+from linkcal.files import check_output
+from linkcal.kinematics.units import ANGLE, LENGTH, PLAUSIBLE, TO_SI
 
 __all__ = ["register"]
 
@@ -25,7 +27,8 @@ def _six_numbers(text: str) -> np.ndarray:
     parts = [p.strip() for p in text.split(",")]
     if len(parts) != 6:
         raise argparse.ArgumentTypeError(f"expected six comma-separated numbers X,Y,Z,ROLL,PITCH,YAW, got {len(parts)}")
-    return np.array([parse_number(p) for p in parts])
+    return np.array([plausible_number(p, LENGTH if i < 3 else ANGLE, "mm" if i < 3 else "deg")
+                     for i, p in enumerate(parts)])
 
 
 #: what the identifiability report's rows are, for each --measurement
@@ -33,12 +36,11 @@ _ROWS = {"pose": "full-pose rows", "position": "position rows"}
 
 
 def _command_import(args) -> int:
-    from linkcal.cli.calibrate import check_writable
-    from linkcal.identification.identifiability import identifiability_report
+    from linkcal.identification.identifiability import identifiability_report, report_memory_bytes
     from linkcal.kinematics.chainwriter import write_chain
     from linkcal.kinematics.urdf import chain_from_urdf
 
-    out = check_writable(args.out)
+    out = check_output(args.out, [args.urdf], "--out")
     world = None
     if args.world_to_base is not None:
         world = args.world_to_base.copy()
@@ -46,6 +48,8 @@ def _command_import(args) -> int:
         world[3:] = np.radians(world[3:])
     chain = chain_from_urdf(args.urdf, args.base, args.tip, parameters=args.parameters, world_to_base=world,
                             length_bound=args.length_bound_mm * 1e-3, angle_bound=np.radians(args.angle_bound_deg))
+    check_limit(report_memory_bytes(chain, args.poses) / 1e6, args.memory_limit_mb,
+                f"the identifiability report on {args.poses} poses", "MB", "--poses", "--memory-limit-mb")
     report = identifiability_report(chain, n_poses=args.poses, seed=args.seed, measurement=args.measurement)
     held = report.held_constant if args.hold == "proposed" else []
     chain = chain.with_held(held)
@@ -73,16 +77,11 @@ def _command_import(args) -> int:
 
 
 def _command_export(args) -> int:
-    from linkcal.cli.calibrate import check_writable
     from linkcal.kinematics.chainfile import load_chain
-    from linkcal.kinematics.urdf import check_name, export_urdf_into, write_urdf
+    from linkcal.kinematics.urdf import export_urdf_into, write_urdf
 
-    out = check_writable(args.out)
     inputs = [Path(args.chain)] + ([Path(args.into)] if args.into else [])
-    if any(out.resolve() == path.resolve() for path in inputs):
-        raise InputError("is an input of the command; write the URDF to another file", str(out), where="--out")
-    if args.robot_name is not None:
-        check_name(args.robot_name, "--robot-name")
+    out = check_output(args.out, inputs, "--out")
     chain = load_chain(args.chain)
     if args.into is None:
         for flag, given in (("--offsets", args.offsets), ("--frames", args.frames)):
@@ -102,9 +101,7 @@ def _command_export(args) -> int:
     export = export_urdf_into(chain, args.into, offsets=args.offsets or "origin", frames=args.frames or "beside",
                               world_link=args.world_link, tool_link=args.tool_link)
     for side in export.side_files(out).values():
-        if any(side.resolve() == path.resolve() for path in inputs):
-            raise InputError("is an input of the command; write the URDF under another name", str(side))
-        check_writable(side)
+        check_output(side, inputs)
     for note in export.warnings:
         print(f"warning: {note}", file=sys.stderr)
     paths = export.write(out)
@@ -125,7 +122,7 @@ def _command_export(args) -> int:
 
 def register(subparsers) -> None:
     """Add the ``import-urdf`` and ``export-urdf`` subcommands."""
-    from linkcal.cli.args import int_range, positive_float
+    from linkcal.cli.args import REPORT_MEMORY_LIMIT_MB, int_range, positive_float
     from linkcal.kinematics.urdf import EXPORT_DECIMALS, FRAME_MODES, MEASUREMENTS, OFFSET_MODES, PARAMETERISATIONS
 
     imp = subparsers.add_parser(
@@ -156,13 +153,18 @@ def register(subparsers) -> None:
                           "(URDF roll-pitch-yaw); default identity")
     imp.add_argument("--hold", choices=("proposed", "none"), default="proposed",
                      help="hold the parameters the identifiability report proposes (default) or none")
-    imp.add_argument("--length-bound-mm", type=positive_float, default=10.0, metavar="MM",
+    # no larger than a chain file accepts (100 m, 720 deg), so the written file reads back
+    imp.add_argument("--length-bound-mm", type=float_range(0.0, PLAUSIBLE[LENGTH] / TO_SI[LENGTH]["mm"], low_open=True),
+                     default=10.0, metavar="MM",
                      help="allowed change of each length parameter in calibration (default 10 mm)")
-    imp.add_argument("--angle-bound-deg", type=positive_float, default=float(np.degrees(0.1)), metavar="DEG",
+    imp.add_argument("--angle-bound-deg", type=float_range(0.0, PLAUSIBLE[ANGLE] / TO_SI[ANGLE]["deg"], low_open=True),
+                     default=float(np.degrees(0.1)), metavar="DEG",
                      help="allowed change of each angle parameter in calibration (default 5.73 deg = 0.1 rad)")
     imp.add_argument("--poses", type=int_range(1), default=120, metavar="N",
                      help="random configurations of the identifiability report (default 120)")
     imp.add_argument("--seed", type=non_negative_int, default=0, help="seed of those configurations (default 0)")
+    imp.add_argument("--memory-limit-mb", type=positive_float, default=REPORT_MEMORY_LIMIT_MB, metavar="MB",
+                     help=f"refuse a report estimated to need more memory (default {REPORT_MEMORY_LIMIT_MB:g})")
     imp.add_argument("--json", action="store_true", help="print one JSON object")
     imp.set_defaults(handler=_command_import)
 
@@ -197,7 +199,7 @@ def register(subparsers) -> None:
                      help="the instrument frame's link (default calibration_world; its joint NAME_joint)")
     exp.add_argument("--tool-link", default="calibrated_tool", metavar="NAME",
                      help="the calibrated tool frame's link (default calibrated_tool; its joint NAME_joint)")
-    exp.add_argument("--robot-name", metavar="NAME", help="the <robot name> (default: the chain's name; not with "
+    exp.add_argument("--robot-name", type=printable_name, metavar="NAME", help="the <robot name> (default: the chain's name; not with "
                                                           "--into)")
     exp.add_argument("--json", action="store_true", help="print one JSON object")
     exp.set_defaults(handler=_command_export)

@@ -20,7 +20,7 @@ from linkcal.kinematics.chain import Chain
 
 __all__ = ["DEFAULT_RTOL", "DEFAULT_STEP", "DEFAULT_SCHEME", "MEASUREMENT_ROWS", "GROUP_THRESHOLD",
            "finite_difference_rtol", "measurement_blocks", "report_memory_bytes", "numerical_rank", "null_space",
-           "dependent_relations", "dependent_groups", "removal_test", "propose_held", "IdentifiabilityReport",
+           "unidentified_groups", "dependent_relations", "dependent_groups", "removal_test", "propose_held", "IdentifiabilityReport",
            "identifiability_report", "method_ranks", "rank_versus_step", "serial_minimal_count"]
 
 #: default relative singular-value tolerance for ranks of exact Jacobians
@@ -137,11 +137,24 @@ def report_memory_bytes(chain: Chain, n_poses: int, method: str = "exact", measu
     return int(4 * jacobian + transforms)
 
 
+def _right_singular(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Singular values ``(n,)`` (zeros appended when there are fewer rows than columns) and the whole
+    right factor ``Vᵀ`` ``(n, n)`` of an ``(m, n)`` matrix, in O(m·n) memory.
+
+    A full V is needed only when there are fewer rows than columns; the left factor is never
+    formed (a full U of 20,000 six-row poses would be 107 GiB).
+    """
+    if matrix.shape[0] >= matrix.shape[1]:
+        s, vt = np.linalg.svd(matrix, full_matrices=False, compute_uv=True)[1:]
+        return s, vt
+    _, s, vt = np.linalg.svd(matrix, full_matrices=True)
+    return np.concatenate([s, np.zeros(matrix.shape[1] - s.size)]), vt
+
+
 def null_space(matrix, rtol: float = DEFAULT_RTOL) -> np.ndarray:
     """Orthonormal basis ``(n_columns, k)`` of the numerical null space."""
     matrix = np.asarray(matrix, dtype=float)
-    # a full V is needed only when there are fewer rows than columns; a full U never is
-    _, s, vt = np.linalg.svd(matrix, full_matrices=matrix.shape[0] < matrix.shape[1])
+    s, vt = _right_singular(matrix)
     rank = int(np.sum(s > s[0] * rtol)) if s.size else 0
     return vt[rank:].T
 
@@ -189,8 +202,7 @@ def dependent_relations(matrix, names, rtol: float = DEFAULT_RTOL, order=None) -
     order = list(reversed(range(len(names)))) if order is None else list(order)
     norms = np.linalg.norm(matrix, axis=0)
     norms[norms == 0] = 1.0
-    _, s, vt = np.linalg.svd(matrix / norms, full_matrices=True)
-    s = np.concatenate([s, np.zeros(matrix.shape[1] - s.size)])
+    s, vt = _right_singular(matrix / norms)
     accuracy = s[rank] / s[rank - 1] if rank > 0 else 0.0
     reduced = _reduced_row_echelon(vt[rank:][:, order], tolerance=max(1e-8, 1e3 * accuracy))
     relations = []
@@ -232,6 +244,22 @@ def dependent_groups(matrix, names, rtol: float = DEFAULT_RTOL,
         if name in involved:
             groups.setdefault(find(name), []).append(name)
     return sorted(groups.values(), key=lambda g: names.index(g[0]))
+
+
+def unidentified_groups(chain: Chain, q, measurement: str = "pose", rtol: float = DEFAULT_RTOL) -> list[list[str]]:
+    """The chain's free parameters that the configurations ``q`` do not identify, as dependent groups
+    (empty when they identify every free parameter); the test a calibration applies to its poses
+    (thesis 4.1): the rank of the exact Jacobian's free columns, scaled to unit norm, with ``rtol``.
+    """
+    free = chain.parameters.free
+    names = [n for n, f in zip(chain.parameters.names, free) if f]
+    blocks = measurement_blocks(chain, np.atleast_2d(q), method="exact", measurement=measurement)[..., free]
+    matrix = blocks.reshape(-1, len(names))
+    norms = np.linalg.norm(matrix, axis=0)
+    scaled = matrix / np.where(norms == 0, 1.0, norms)
+    if numerical_rank(scaled, rtol) == len(names):
+        return []
+    return dependent_groups(scaled, names, rtol) or [names]
 
 
 def removal_test(matrix, names, rtol: float = DEFAULT_RTOL) -> dict[str, bool]:

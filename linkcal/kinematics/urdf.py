@@ -44,7 +44,7 @@ from scipy.spatial.transform import Rotation
 from linkcal.errors import InputError, quote
 from linkcal.files import write_text_atomic
 from linkcal.kinematics.chain import POSE6_KEYS, Chain, Closure, LinkRow, Term
-from linkcal.kinematics.chainfile import PLAUSIBLE
+from linkcal.kinematics.units import PLAUSIBLE
 from linkcal.kinematics.parameters import ParameterSet
 from linkcal.kinematics.transforms import axis_transform, invert_transform, pose6_transform
 from linkcal.kinematics.units import ANGLE, LENGTH
