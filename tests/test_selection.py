@@ -194,6 +194,76 @@ def test_position_information_equals_the_world_position_jacobian(models, rng):
     assert np.linalg.matrix_rank(full[0]) == 6 and np.linalg.matrix_rank(information[0]) == 3
 
 
+@pytest.fixture(scope="module")
+def panda_for_positions():
+    """The 7-joint Panda arm from its URDF, holding what position rows cannot identify."""
+    from linkcal.identification.identifiability import identifiability_report
+    from linkcal.kinematics.urdf import chain_from_urdf
+
+    chain = chain_from_urdf(DATA_DIR / "urdf" / "panda.urdf", "panda_link0", "panda_hand_tcp")
+    return chain.with_held(identifiability_report(chain, n_poses=60, measurement="position").held_constant)
+
+
+@pytest.mark.parametrize("measurement, n_poses, keep", [("pose", 14, 6), ("position", 16, 11)])
+@pytest.mark.parametrize("convention", ["jacobian", "thesis"])
+def test_low_rank_searches_equal_the_direct_evaluation(models, panda_for_positions, rng, measurement, n_poses,
+                                                       keep, convention):
+    """O1's low-rank updates choose what the direct evaluation (every candidate's eigenvalues) chooses."""
+    chain = models[1] if measurement == "pose" else panda_for_positions
+    for _ in range(3):
+        configurations = chain.random_configurations(rng, n_poses)
+        information = selection.pose_information(chain, configurations, measurement=measurement)
+        assert selection.pool_rank(information) == information.shape[-1]  # the low-rank updates apply
+        fast, direct = (elimination_search(information, keep, "O1", convention, low_rank=flag) for flag in (True, False))
+        assert fast.selected.tolist() == direct.selected.tolist()
+        assert fast.extra["removed_in_order"].tolist() == direct.extra["removed_in_order"].tolist()
+        assert fast.evaluations == direct.evaluations
+        for start in (None, list(range(keep))):
+            fast, direct = (exchange_search(information, keep, "O1", start=start, convention=convention,
+                                            low_rank=flag) for flag in (True, False))
+            assert fast.selected.tolist() == direct.selected.tolist()
+            assert fast.extra["rounds"] == direct.extra["rounds"]
+            assert fast.criterion_final == pytest.approx(direct.criterion_final, rel=1e-12)
+        best = exhaustive_search(information, keep, "O1", convention=convention)
+        assert fast.criterion_final <= best.criterion_final * (1 + 1e-12)
+
+
+def test_swap_gains_are_determinant_ratios():
+    """Each swap's gain is log det(A − M_i + M_c) − log det A, also for a pose whose removal alone is singular."""
+    from linkcal.selection.lowrank import pose_factors, swap_gains
+
+    rng = np.random.default_rng(5)
+    blocks = rng.normal(size=(9, 2, 6))
+    blocks[:, :, 5] = 0.0
+    blocks[[1, 7], :, 5] = [[1.0], [0.5]]  # parameter 5 seen by poses 1 (selected) and 7 only
+    information = information_matrices(blocks)
+    selected, outside = np.array([0, 1, 2, 3, 4]), np.array([5, 6, 7, 8])
+    total = information[selected].sum(axis=0)
+    whitening = np.linalg.inv(np.linalg.cholesky(total)).T
+    gains = swap_gains(blocks[selected] @ whitening, blocks[outside] @ whitening)
+    base = np.linalg.slogdet(total)[1]
+    for (a, i), (b, c) in itertools.product(enumerate(selected), enumerate(outside)):
+        sign, value = np.linalg.slogdet(total - information[i] + information[c])
+        expected = value - base if sign > 0 and value - base > -30 else -np.inf
+        if np.isfinite(expected):
+            assert gains[a, b] == pytest.approx(expected, abs=1e-9)
+        else:
+            assert gains[a, b] < -30  # singular: rounding decides how far below
+    assert np.isfinite(gains[1, 2])  # pose 1 out, pose 7 in: the singular removal's only swap that keeps rank
+    factors = pose_factors(information)
+    assert factors.shape == (9, 2, 6)
+    np.testing.assert_allclose(np.einsum("kri,krj->kij", factors, factors), information, atol=1e-12)
+
+
+def test_low_rank_exchange_from_a_singular_start_equals_the_direct_one(models, rng):
+    information = information_matrices(exact_jacobian(models[1], random_joints(rng, 12))[..., models[1].parameters.free])
+    information[:3] = 0.0  # a start of poses 0 to 2 has no information: no inverse to update
+    start = [0, 1, 2, 3]
+    fast, direct = (exchange_search(information, 4, "O1", start=start, low_rank=flag) for flag in (True, False))
+    assert fast.selected.tolist() == direct.selected.tolist()
+    assert fast.criterion_final == direct.criterion_final
+
+
 @pytest.mark.parametrize("search", ["elimination", "exhaustive", "random"])
 def test_search_evaluations_predicts_the_count(pool, search):
     information = information_matrices(pool)

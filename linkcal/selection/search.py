@@ -119,20 +119,36 @@ def _result(search, criterion, information, m, selected, seconds, evaluations, c
 
 
 def elimination_search(information, keep: int, criterion: str = "O1",
-                       convention: str = "jacobian") -> SelectionResult:
+                       convention: str = "jacobian", low_rank: bool = True) -> SelectionResult:
     """Remove, one at a time, the pose whose removal leaves the largest criterion (thesis 6.2.1).
 
     Each step evaluates every remaining pose's removal at once: the
     candidates' information is the current total minus one pose's matrix (a
-    rank-6 downdate), and their eigenvalues come in one batched call.
-    ``extra["removed_in_order"]`` lists the removed poses, first removed
-    first (thesis Table 6.6).
+    rank-6 downdate), and their eigenvalues come in one batched call. For
+    O1 with a full-rank pool (and ``low_rank``, the default) the removals'
+    ``log det`` come instead from exact low-rank updates of the inverse
+    information (:mod:`linkcal.selection.lowrank`), the same subset in a
+    fraction of the time; ``low_rank=False`` is the direct evaluation, kept
+    as the reference. O2 to O5 depend on single eigenvalues and always take
+    the direct evaluation. ``extra["removed_in_order"]`` lists the removed
+    poses, first removed first (thesis Table 6.6).
     """
     start = time.perf_counter()
     information, m = _check(information, keep, criterion, convention)
-    current = list(range(len(information)))
-    total = information.sum(axis=0)
-    order_removed, evaluations = [], 0
+    current, order_removed, evaluations = _eliminate(information, keep, criterion, m, convention, low_rank)
+    return _result("elimination", criterion, information, m, current, time.perf_counter() - start,
+                   evaluations, convention, removed_in_order=np.array(order_removed, dtype=int))
+
+
+def _eliminate(information, keep: int, criterion: str, m: int, convention: str, low_rank: bool, factors=None):
+    """The elimination search's steps: ``(poses left, removed in order, evaluations)``."""
+    current, order_removed, evaluations = list(range(len(information))), [], 0
+    if low_rank and _log_det_exact(criterion, information, m):
+        from linkcal.selection.lowrank import eliminate_log_det
+
+        left, order_removed, evaluations = eliminate_log_det(information, keep, factors=factors)
+        current = left.tolist()
+    total = information[current].sum(axis=0)
     while len(current) > keep:
         candidates = total[None] - information[current]
         values = criteria_from_information(candidates, m, convention)[criterion]
@@ -140,8 +156,13 @@ def elimination_search(information, keep: int, criterion: str = "O1",
         worst = current.pop(int(np.argmax(values)))
         total = total - information[worst]
         order_removed.append(worst)
-    return _result("elimination", criterion, information, m, current, time.perf_counter() - start,
-                   evaluations, convention, removed_in_order=np.array(order_removed, dtype=int))
+    return current, order_removed, evaluations
+
+
+def _log_det_exact(criterion: str, information, m: int) -> bool:
+    """Whether the criterion is a monotone function of ``log det`` (O1 with a full-rank pool), so that the
+    low-rank updates of :mod:`linkcal.selection.lowrank` rank subsets exactly."""
+    return criterion == "O1" and m == information.shape[-1]
 
 
 def random_search(information, keep: int, criterion: str = "O1", iterations: int = 100,
@@ -216,26 +237,44 @@ def exhaustive_search(information, keep: int, criterion: str = "O1", batch: int 
 
 
 def exchange_search(information, keep: int, criterion: str = "O1", start=None, max_rounds: int = 1000,
-                    convention: str = "jacobian") -> SelectionResult:
+                    convention: str = "jacobian", low_rank: bool = True) -> SelectionResult:
     """DETMAX-style exchange: apply the best single swap (one pose out, one in) until none helps.
 
     Starts from ``start`` (default: the elimination search's subset) and
     never ends worse than it; each round evaluates all ``keep × (n − keep)``
-    swaps as rank-6 down- and updates in one batched eigenvalue call.
+    swaps at once. For O1 with a full-rank pool (and ``low_rank``, the
+    default) a swap's ``log det`` gain is a ``2r × 2r`` determinant of cross
+    terms of the inverse information (:mod:`linkcal.selection.lowrank`),
+    exact and cheap; ``low_rank=False`` forms every swap's information and
+    its eigenvalues, the direct evaluation kept as the reference, and the
+    only one for O2 to O5 (their values depend on single eigenvalues, which
+    no low-rank determinant gives). A round stops the search when its best
+    swap improves the criterion by a relative 1e-12 or less.
     """
     timer = time.perf_counter()
     information, m = _check(information, keep, criterion, convention)
     n = len(information)
+    fast = low_rank and _log_det_exact(criterion, information, m)
+    if fast:
+        from linkcal.selection.lowrank import exchange_log_det, pose_factors
+
+        factors = pose_factors(information)  # shared by the elimination start and the exchange
     if start is None:
-        selected = elimination_search(information, keep, criterion, convention).selected
+        selected = np.sort(_eliminate(information, keep, criterion, m, convention, low_rank,
+                                      factors if fast else None)[0])
     else:
         selected = np.unique(np.asarray(start, dtype=int))
         if len(selected) != keep or selected.min() < 0 or selected.max() >= n:
             raise InputError(f"the start must be {keep} distinct pose indices of the pool")
+    evaluations, rounds, finished = 0, 0, False
+    if fast:
+        # O1 is exp(log det / 2m) (thesis convention: exp(log det / m) / √m): the same relative 1e-12
+        min_gain = (m if convention == "thesis" else 2 * m) * math.log1p(1e-12)
+        selected, evaluations, rounds, finished = exchange_log_det(information, selected, max_rounds, min_gain,
+                                                                   factors)
     total = information[selected].sum(axis=0)
     current = criteria_from_information(total, m, convention)[criterion]
-    evaluations, rounds = 0, 0
-    while rounds < max_rounds:
+    while not finished and rounds < max_rounds:
         outside = np.setdiff1d(np.arange(n), selected)
         if outside.size == 0:
             break
