@@ -55,40 +55,66 @@ def linear_bound(offset: float, gradient, forced_in, free, keep: int) -> float:
     return float(offset + gradient[forced_in].sum() + values[:remaining].sum())
 
 
-def _score_and_gradient(kind: str, information, weights, smoothing: float):
-    """Score of the relaxed weights, gradient, bound offset and the line-search helper."""
-    total = np.einsum("k,kij->ij", weights, information)
+def _score_and_gradient(kind: str, information, weights, smoothing: float, total=None):
+    """Score of the relaxed weights, gradient, bound offset and the line-search helper.
+
+    ``total`` is the weighted sum of the information (computed when not
+    given). The weighted sum and the gradient ``g_k = ⟨X, M_k⟩`` (``X``
+    symmetric) are matrix-vector products with the poses' matrices flattened
+    ``(N, n²)``.
+    """
+    size = information.shape[-1]
+    flat = information.reshape(len(information), size * size)
+    if total is None:
+        total = (weights @ flat).reshape(size, size)
     if kind == "log_det":
         factor = np.linalg.cholesky(total)
         inverse_factor = np.linalg.inv(factor)
-        gradient = np.einsum("ij,kji->k", inverse_factor.T @ inverse_factor, information)
+        gradient = flat @ (inverse_factor.T @ inverse_factor).ravel()
         score = 2 * float(np.log(np.diag(factor)).sum())
         return score, gradient, score - float(gradient @ weights), inverse_factor
     eigenvalues, vectors = np.linalg.eigh(total)
     shifted = np.exp(-smoothing * (eigenvalues - eigenvalues[0]))
     density = (vectors * (shifted / shifted.sum())) @ vectors.T
-    gradient = np.einsum("ij,kji->k", density, information)
+    gradient = flat @ density.ravel()
     soft_min = eigenvalues[0] - float(np.log(shifted.sum())) / smoothing
     return soft_min, gradient, 0.0, total
 
 
+#: the log det line search brackets its maximum on a grid of this many points, three times over
+LINE_GRID = 32
+
+
 def _step_length(kind: str, helper, change, longest: float, smoothing: float) -> float:
-    """Exact line search along ``change`` (bisection on the derivative), at most ``longest``."""
+    """Exact line search along ``change``, at most ``longest``.
+
+    Log det: the slope ``Σ μ/(1 + tμ)`` (``μ`` the eigenvalues of the change
+    in the whitened frame) falls with ``t``; its zero is bracketed on a grid
+    of :data:`LINE_GRID` steps, three times nested (a relative 3e-5 of the
+    longest step), all slopes of a grid in one product. The smallest
+    eigenvalue: bisection on the soft-min's derivative.
+    """
     if kind == "log_det":
         mu = np.linalg.eigvalsh(helper @ change @ helper.T)
+        low, high = 0.0, longest
+        with np.errstate(divide="ignore", invalid="ignore"):  # the far end may reach a singular matrix
+            if np.sum(mu / (1 + longest * mu)) >= 0:
+                return longest
+            for _ in range(3):
+                grid = np.linspace(low, high, LINE_GRID + 1)[1:]
+                slopes = (mu / (1 + grid[:, None] * mu)).sum(axis=1)
+                first_negative = int(np.argmax(~(slopes > 0)))
+                low, high = (grid[first_negative - 1] if first_negative else low), grid[first_negative]
+        return low
 
-        def slope(t):
-            with np.errstate(divide="ignore"):  # the far end of a step may reach a singular matrix
-                return float(np.sum(mu / (1 + t * mu)))
-    else:
-        def slope(t):
-            eigenvalues, vectors = np.linalg.eigh(helper + t * change)
-            shifted = np.exp(-smoothing * (eigenvalues - eigenvalues[0]))
-            return float(np.einsum("i,ji,jk,ki->", shifted / shifted.sum(), vectors, change, vectors))
+    def slope(t):
+        eigenvalues, vectors = np.linalg.eigh(helper + t * change)
+        shifted = np.exp(-smoothing * (eigenvalues - eigenvalues[0]))
+        return float(np.einsum("i,ji,jk,ki->", shifted / shifted.sum(), vectors, change, vectors))
     if slope(longest) >= 0:
         return longest
     low, high = 0.0, longest
-    for _ in range(30 if kind == "log_det" else 20):
+    for _ in range(20):
         middle = 0.5 * (low + high)
         low, high = (middle, high) if slope(middle) > 0 else (low, middle)
     return low
@@ -132,10 +158,12 @@ def relax(kind: str, information, keep: int, weights, forced_in, forced_out, *, 
     if eigen and smoothing is None:
         smallest = np.linalg.eigvalsh(np.einsum("k,kij->ij", weights, information))[0]
         smoothing = 10 * np.log(information.shape[-1]) / max(smallest, 1e-6)
-    best, stalled = None, 0
+    best, stalled, total = None, 0, None
     for iteration in range(1, iterations + 1):
+        if iteration % 64 == 1:
+            total = np.einsum("k,kij->ij", weights, information)  # from scratch now and then: no drift
         try:
-            score, gradient, offset, helper = _score_and_gradient(kind, information, weights, smoothing)
+            score, gradient, offset, helper = _score_and_gradient(kind, information, weights, smoothing, total)
         except np.linalg.LinAlgError:
             if best is None:
                 raise
@@ -162,12 +190,13 @@ def relax(kind: str, information, keep: int, weights, forced_in, forced_out, *, 
         i, j = up[np.argmax(gradient[up])], down[np.argmin(gradient[down])]
         if gradient[i] <= gradient[j]:
             break
-        step = _step_length(kind, helper, information[i] - information[j], min(1 - weights[i], weights[j]),
-                            smoothing)
+        change = information[i] - information[j]
+        step = _step_length(kind, helper, change, min(1 - weights[i], weights[j]), smoothing)
         if step <= 0:
             break
         weights[i] += step
         weights[j] -= step
+        total = total + step * change
     best.iterations = iteration
     return best
 
