@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import linkcal
@@ -51,6 +52,29 @@ def test_importing_the_whole_core_loads_no_thesis_book_or_cli_module():
               "'linkcal.cli')))))")
     loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     assert loaded == []
+
+
+def test_calibrating_a_chain_file_loads_no_thesis_module_and_no_sympy(tmp_path):
+    """``linkcal calibrate --chain`` as a whole process: the command line builds only its own subcommand."""
+    from linkcal.kinematics.chainfile import load_chain
+    from linkcal.measurement.poses import PoseSet, write_poses
+
+    chain_file = PACKAGE.parent / "data" / "models" / "textbook" / "positioner_2r.yaml"
+    chain = load_chain(chain_file)
+    q = chain.random_configurations(np.random.default_rng(3), 30)
+    table = write_poses(tmp_path / "poses.csv", PoseSet(q, chain.forward(q), tuple(chain.joints)), chain)
+    code = ("import runpy, sys\n"
+            f"sys.argv = ['linkcal', 'calibrate', '--chain', {str(chain_file)!r}, '--poses', {str(table)!r}, "
+            "'--held', 'auto', '--json']\n"
+            "try:\n    runpy.run_module('linkcal.cli', run_name='__main__')\n"
+            "except SystemExit as end:\n    assert end.code == 0, end.code\n"
+            "print('\\n'.join(sorted(m for m in sys.modules if m.startswith(('linkcal', 'sympy')))), file=sys.stderr)")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    loaded = run.stderr.split()
+    assert "linkcal.calibration.fit" in loaded  # the command ran
+    assert [m for m in loaded if m.startswith(("linkcal.thesis", "linkcal.book", "sympy"))] == []
+    assert [m for m in loaded if m.startswith("linkcal.cli.")] == ["linkcal.cli.args", "linkcal.cli.calibrate",
+                                                                   "linkcal.cli.commands"]
 
 
 def test_every_public_name_resolves_to_a_core_object():

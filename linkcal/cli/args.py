@@ -131,10 +131,13 @@ def add_chain_arguments(parser: argparse.ArgumentParser, default_model: int | No
 
 def chain_from_args(args):
     """The chain ``--model`` or ``--chain`` names (a :class:`linkcal.kinematics.chain.Chain`)."""
-    from linkcal.kinematics.chainfile import load_chain
-    from linkcal.thesis.models import load_model
+    if args.chain is None:
+        from linkcal.thesis.models import load_model
 
-    return load_model(args.model) if args.chain is None else load_chain(args.chain)
+        return load_model(args.model)
+    from linkcal.kinematics.chainfile import load_chain
+
+    return load_chain(args.chain)
 
 
 def default_recording_from_args(args):

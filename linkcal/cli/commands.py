@@ -7,19 +7,13 @@ Every subcommand prints a readable report, or one JSON object with
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import os
 import sys
 
 import numpy as np
 
-from linkcal.cli import calibrate as calibration_cli
-
-from linkcal.cli import measurement as measurement_cli
-from linkcal.cli import selection as selection_cli
-from linkcal.cli import batch as batch_cli
-from linkcal.cli import scorecard as scorecard_cli
-from linkcal.cli import urdf as urdf_cli
 from linkcal.cli.args import (LinkcalParser, add_chain_arguments, add_measurement_argument, add_poses_argument,
                               chain_from_args, check_limit, float_range, measurement_for, parse_number,
                               int_range, poses_from_args, positive_float, positive_int, non_negative_int)
@@ -27,6 +21,19 @@ from linkcal.errors import InputError, LinkcalError
 from linkcal.kinematics.transforms import euler_zyx_from_transform
 
 __all__ = ["main"]
+
+#: the subcommands registered by the other modules of the package, in the order of the help. A command
+#: line builds only its own command's parser, so it imports only that module (a core command never loads
+#: the thesis's campaign twin, which the campaign command's help describes); the full parser (for
+#: ``linkcal --help`` or an unknown command) registers them all.
+COMMAND_MODULES = {
+    "campaign": "linkcal.cli.measurement", "filter": "linkcal.cli.measurement",
+    "calibrate": "linkcal.cli.calibrate",
+    "select": "linkcal.cli.selection", "simulate": "linkcal.cli.selection",
+    "batch": "linkcal.cli.batch",
+    "scorecard": "linkcal.cli.scorecard",
+    "import-urdf": "linkcal.cli.urdf", "export-urdf": "linkcal.cli.urdf",
+}
 
 
 def _parse_joints(text: str, chain, degrees: bool) -> np.ndarray:
@@ -133,7 +140,9 @@ def _command_bench(args) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The ``linkcal`` parser; with ``command`` (a subcommand's name), only that subcommand's module is
+    imported and registered (:data:`COMMAND_MODULES`)."""
     parser = LinkcalParser(
         prog="linkcal",
         description="Kinematic calibration of serial DH/MDH chains with planar four-bar closures, "
@@ -206,17 +215,17 @@ def build_parser() -> argparse.ArgumentParser:
                             '"thesis_seconds", "floor_seconds" (a bare batched factorisation of the same '
                             'number of matrices)')
     bench.set_defaults(handler=_command_bench)
-    measurement_cli.register(sub)
-    calibration_cli.register(sub)
-    selection_cli.register(sub)
-    batch_cli.register(sub)
-    scorecard_cli.register(sub)
-    urdf_cli.register(sub)
+    wanted = COMMAND_MODULES.get(command)
+    own = command in sub.choices  # pose, rank and bench need no other module
+    for module in dict.fromkeys(COMMAND_MODULES.values()):
+        if not own and (wanted is None or module == wanted):
+            importlib.import_module(module).register(sub)
     return parser
 
 
 def main(argv=None) -> int:
-    parser = build_parser()
+    words = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(words[0] if words else None)
     args = parser.parse_args(argv)
     try:
         return args.handler(args)

@@ -24,12 +24,9 @@ radians; :func:`scale_lengths` re-expresses lengths in another unit
 from __future__ import annotations
 
 import numpy as np
-import sympy as sp
 
 from linkcal.errors import InputError
 from linkcal.kinematics import fourbar
-
-from linkcal.kinematics import symbolic
 from linkcal.kinematics.chain import Chain, Term
 from linkcal.kinematics.transforms import invert_transform, rot_x, rot_y, rot_z, translation
 
@@ -184,8 +181,10 @@ def numeric_jacobian(chain: Chain, q, p=None, step: float = 1e-6, scheme: str = 
     return np.moveaxis(twist_from_differential(differential), 0, -1)
 
 
-def _euler_zyx_expressions(tool2world: sp.Matrix) -> list:
+def _euler_zyx_expressions(tool2world: "sp.Matrix") -> list:
     """(rz, ry, rx) of ``R = Rot(z, rz) Rot(y, ry) Rot(x, rx)`` as sympy expressions."""
+    import sympy as sp
+
     r = tool2world
     return [sp.atan2(r[1, 0], r[0, 0]),
             sp.atan2(-r[2, 0], sp.sqrt(r[0, 0] ** 2 + r[1, 0] ** 2)),
@@ -201,6 +200,11 @@ def symbolic_jacobian(chain: Chain, q, p=None, method: str = "euler") -> np.ndar
     respect to it, the derivative is compiled with ``lambdify`` and evaluated
     for all N configurations at once.
     """
+    # sympy only here: importing it takes longer than a whole calibration by the other methods
+    import sympy as sp
+
+    from linkcal.kinematics import symbolic
+
     if method not in ("euler", "points"):
         raise ValueError("symbolic methods are 'euler' and 'points'")
     q = chain.check_joints(q)
