@@ -16,7 +16,8 @@ import numpy as np
 from linkcal.selection.criteria import CRITERIA
 from linkcal.thesis.models import MODELS, load_model
 
-__all__ = ["BenchRecord", "run_benchmarks", "pose_selection_benchmarks", "exhaustive_floor", "selection_scaling"]
+__all__ = ["BenchRecord", "run_benchmarks", "pose_selection_benchmarks", "exhaustive_floor", "selection_scaling",
+           "LAB_SIZE_CASES", "lab_size_pool", "selection_at_lab_sizes"]
 
 
 @dataclass
@@ -219,6 +220,69 @@ def _pose_selection(seed: int = 0, data_dir=None, quick: bool = False, planar_sc
     return records
 
 
+#: the lab-size selection cases: arm, URDF, base and tip links, measured rows, pool, poses kept
+LAB_SIZE_CASES = (("6-joint arm (UR5)", "ur5_robot.urdf", "base_link", "tool0", "pose", 1000, 30),
+                  ("7-joint arm (Panda)", "panda.urdf", "panda_link0", "panda_hand_tcp", "position", 500, 45))
+
+
+def lab_size_pool(urdf: str, base: str, tip: str, measurement: str, size: int, seed: int = 0):
+    """Per-pose information of ``size`` configurations drawn uniformly within the joint limits of an arm
+    imported as ``linkcal import-urdf`` imports it (the parameters its identifiability report proposes
+    held, for ``measurement`` rows); returns the chain and the information ``(size, n, n)``."""
+    from linkcal.identification.identifiability import identifiability_report
+    from linkcal.kinematics.urdf import chain_from_urdf
+    from linkcal.selection.search import pose_information
+    from linkcal.thesis.models import DATA_DIR
+
+    chain = chain_from_urdf(DATA_DIR / "urdf" / urdf, base, tip)
+    chain = chain.with_held(identifiability_report(chain, seed=seed, measurement=measurement).held_constant)
+    q = chain.random_configurations(np.random.default_rng([seed, size]), size)
+    return chain, pose_information(chain, q, measurement=measurement)
+
+
+def selection_at_lab_sizes(seed: int = 0, time_limit: float = 120.0, baseline: bool = True) -> list[BenchRecord]:
+    """O1 exchange searches at the sizes labs use (:data:`LAB_SIZE_CASES`), and branch and bound on 30 of
+    500 poses of the 6-joint arm with a time limit (beyond the thesis).
+
+    The baseline is the direct evaluation of the same search (every candidate's information and
+    eigenvalues, ``low_rank=False``), in-run; each note gives both subsets' ``log det`` (an
+    independent ``slogdet`` of the subset's summed information). ``baseline=False`` skips the
+    baselines (about a minute).
+    """
+    from linkcal.selection.optimal import optimal_search
+    from linkcal.selection.search import exchange_search
+
+    def log_det(information, subset):
+        return float(np.linalg.slogdet(information[subset].sum(axis=0))[1])
+
+    records = []
+    for label, urdf, base, tip, measurement, size, keep in LAB_SIZE_CASES:
+        _, information = lab_size_pool(urdf, base, tip, measurement, size, seed)
+        fast = exchange_search(information, keep, "O1")
+        seconds = _best(lambda: exchange_search(information, keep, "O1"), 3, 1)
+        note = f"log det {log_det(information, fast.selected):.6f}, {fast.extra['rounds']} rounds"
+        baseline_seconds = None
+        if baseline:
+            baseline_seconds, direct = _timed(lambda: exchange_search(information, keep, "O1", low_rank=False))
+            note += (f"; baseline (direct evaluation): log det {log_det(information, direct.selected):.6f}, "
+                     f"{'same' if direct.selected.tolist() == fast.selected.tolist() else 'other'} subset")
+        records.append(BenchRecord(
+            f"exchange search O1 from the elimination subset, {keep} of {size} poses, {label}, {measurement} "
+            f"rows, {information.shape[-1]} parameters", seconds, baseline_seconds, None, note))
+    label, urdf, base, tip, measurement, _, _ = LAB_SIZE_CASES[0]
+    _, information = lab_size_pool(urdf, base, tip, measurement, 500, seed)
+    seconds, certified = _timed(lambda: optimal_search(information, 30, "O1", time_limit=time_limit))
+    # O1 = exp(log det / 2m): the relative gap as nats of log det
+    nats = -2 * information.shape[-1] * np.log1p(-certified.extra["gap"])
+    records.append(BenchRecord(
+        f"certified optimal search (branch and bound), 30 of 500 poses, {label}, {measurement} rows, "
+        f"{time_limit:g} s limit", seconds, None, None,
+        f"{'proven optimal (gap 0)' if certified.extra['optimal'] else 'not proven'}: gap "
+        f"{certified.extra['gap']:.3g} of O1, at most {nats:.3f} nats of log det, {certified.extra['nodes']} nodes; "
+        f"log det {log_det(information, certified.selected):.6f}"))
+    return records
+
+
 def exhaustive_floor(information, keep: int, factorisation, batch: int = 8192, repeat: int = 3) -> float:
     """Seconds of a bare batched ``factorisation`` (``numpy.linalg.slogdet`` or ``eigvalsh``) of as many
     matrices as the exhaustive search of ``keep`` of the pool evaluates, in batches as it does.
@@ -330,4 +394,4 @@ pose_selection_benchmarks = _pose_selection
 def run_benchmarks(n_poses: int = 120, seed: int = 0, symbolic: bool = False) -> list[BenchRecord]:
     """All benchmarks; ``symbolic`` adds the (slow, about a minute) sympy Jacobians."""
     return (_forward_kinematics(n_poses, seed) + _identification_jacobians(n_poses, seed, symbolic)
-            + _calibration(seed) + _pose_selection(seed))
+            + _calibration(seed) + _pose_selection(seed) + selection_at_lab_sizes(seed))
