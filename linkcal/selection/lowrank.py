@@ -14,8 +14,12 @@ So the gains of all removals (all swaps) of one step are one matrix
 product and one batched determinant of small matrices, instead of one
 ``n × n`` eigenvalue problem per candidate. The update is exact for O1
 with a full-rank pool (O1 is then a monotone function of ``log det`` in
-both conventions); O2 to O5 depend on individual eigenvalues and keep the
-direct evaluation (:mod:`linkcal.selection.search`).
+both conventions). O2 to O4, and O5 in the ``jacobian`` convention
+(``1 / tr A^(-1/2)``), depend on individual eigenvalues, which no low-rank
+determinant gives: they keep the direct evaluation
+(:mod:`linkcal.selection.search`). O5 in the ``thesis`` convention is
+``1 / tr A⁻¹`` (A-optimality), which a Woodbury update would give exactly
+too; it is not done here and keeps the direct evaluation as well.
 
 The elimination search keeps ``B`` and the ``W_kk`` up to date by a rank-``r``
 Woodbury downdate per removed pose and recomputes both from the summed

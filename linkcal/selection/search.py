@@ -129,8 +129,8 @@ def elimination_search(information, keep: int, criterion: str = "O1",
     ``log det`` come instead from exact low-rank updates of the inverse
     information (:mod:`linkcal.selection.lowrank`), the same subset in a
     fraction of the time; ``low_rank=False`` is the direct evaluation, kept
-    as the reference. O2 to O5 depend on single eigenvalues and always take
-    the direct evaluation. ``extra["removed_in_order"]`` lists the removed
+    as the reference. The other criteria always take the direct evaluation
+    (why: :mod:`linkcal.selection.lowrank`). ``extra["removed_in_order"]`` lists the removed
     poses, first removed first (thesis Table 6.6).
     """
     start = time.perf_counter()
@@ -247,8 +247,7 @@ def exchange_search(information, keep: int, criterion: str = "O1", start=None, m
     terms of the inverse information (:mod:`linkcal.selection.lowrank`),
     exact and cheap; ``low_rank=False`` forms every swap's information and
     its eigenvalues, the direct evaluation kept as the reference, and the
-    only one for O2 to O5 (their values depend on single eigenvalues, which
-    no low-rank determinant gives). A round stops the search when its best
+    only one for the other criteria (why: :mod:`linkcal.selection.lowrank`). A round stops the search when its best
     swap improves the criterion by a relative 1e-12 or less.
     """
     timer = time.perf_counter()
