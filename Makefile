@@ -9,7 +9,7 @@ export PYDEVD_DISABLE_FILE_VALIDATION := 1
 export OPENBLAS_NUM_THREADS := 1
 export OMP_NUM_THREADS := 1
 
-.PHONY: all install book book-check check test suite golden bench clean
+.PHONY: all install book book-check check test suite golden bench bench-peers clean
 
 CHROMIUM := /usr/bin/chromium
 
@@ -68,7 +68,16 @@ golden: $(STAMP)
 	$(BIN)/python -m linkcal.book.notebooks golden
 
 bench: $(STAMP)
-	$(BIN)/linkcal bench --symbolic
+	$(BIN)/linkcal bench --symbolic --lab-sizes
+
+# linkcal's pose selection beside FIGAROH's on the same pools (linkcal/book/peers.py): FIGAROH and
+# Pinocchio from the registry in an environment of their own, never the project's; not part of make test.
+PEERS := .venv-peers
+bench-peers:
+	test -x $(PEERS)/bin/python || $(PYTHON) -m venv $(PEERS)
+	$(PEERS)/bin/python -m pip install --quiet --disable-pip-version-check \
+		-c requirements/constraints.txt -e . figaroh pin
+	$(PEERS)/bin/python -m linkcal.book.peers
 
 clean:
 	rm -rf _build .pytest_cache .hypothesis

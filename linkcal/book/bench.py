@@ -228,7 +228,8 @@ LAB_SIZE_CASES = (("6-joint arm (UR5)", "ur5_robot.urdf", "base_link", "tool0", 
 def lab_size_pool(urdf: str, base: str, tip: str, measurement: str, size: int, seed: int = 0):
     """Per-pose information of ``size`` configurations drawn uniformly within the joint limits of an arm
     imported as ``linkcal import-urdf`` imports it (the parameters its identifiability report proposes
-    held, for ``measurement`` rows); returns the chain and the information ``(size, n, n)``."""
+    held, for ``measurement`` rows); returns the chain, the configurations ``(size, n_joints)`` and the
+    information ``(size, n, n)``."""
     from linkcal.identification.identifiability import identifiability_report
     from linkcal.kinematics.urdf import chain_from_urdf
     from linkcal.selection.search import pose_information
@@ -237,7 +238,7 @@ def lab_size_pool(urdf: str, base: str, tip: str, measurement: str, size: int, s
     chain = chain_from_urdf(DATA_DIR / "urdf" / urdf, base, tip)
     chain = chain.with_held(identifiability_report(chain, seed=seed, measurement=measurement).held_constant)
     q = chain.random_configurations(np.random.default_rng([seed, size]), size)
-    return chain, pose_information(chain, q, measurement=measurement)
+    return chain, q, pose_information(chain, q, measurement=measurement)
 
 
 def selection_at_lab_sizes(seed: int = 0, time_limit: float = 120.0, baseline: bool = True) -> list[BenchRecord]:
@@ -257,7 +258,7 @@ def selection_at_lab_sizes(seed: int = 0, time_limit: float = 120.0, baseline: b
 
     records = []
     for label, urdf, base, tip, measurement, size, keep in LAB_SIZE_CASES:
-        _, information = lab_size_pool(urdf, base, tip, measurement, size, seed)
+        _, _, information = lab_size_pool(urdf, base, tip, measurement, size, seed)
         fast = exchange_search(information, keep, "O1")
         seconds = _best(lambda: exchange_search(information, keep, "O1"), 3, 1)
         note = f"log det {log_det(information, fast.selected):.6f}, {fast.extra['rounds']} rounds"
@@ -270,7 +271,7 @@ def selection_at_lab_sizes(seed: int = 0, time_limit: float = 120.0, baseline: b
             f"exchange search O1 from the elimination subset, {keep} of {size} poses, {label}, {measurement} "
             f"rows, {information.shape[-1]} parameters", seconds, baseline_seconds, None, note))
     label, urdf, base, tip, measurement, _, _ = LAB_SIZE_CASES[0]
-    _, information = lab_size_pool(urdf, base, tip, measurement, 500, seed)
+    _, _, information = lab_size_pool(urdf, base, tip, measurement, 500, seed)
     seconds, certified = _timed(lambda: optimal_search(information, 30, "O1", time_limit=time_limit))
     # O1 = exp(log det / 2m): the relative gap as nats of log det
     nats = -2 * information.shape[-1] * np.log1p(-certified.extra["gap"])
@@ -391,7 +392,9 @@ def _naive_planar_pool(case, seed: int, subsets: int | None = None) -> float:
 pose_selection_benchmarks = _pose_selection
 
 
-def run_benchmarks(n_poses: int = 120, seed: int = 0, symbolic: bool = False) -> list[BenchRecord]:
-    """All benchmarks; ``symbolic`` adds the (slow, about a minute) sympy Jacobians."""
+def run_benchmarks(n_poses: int = 120, seed: int = 0, symbolic: bool = False,
+                   lab_sizes: bool = False) -> list[BenchRecord]:
+    """All benchmarks; ``symbolic`` adds the (slow, about a minute) sympy Jacobians, ``lab_sizes`` the
+    pose selection at lab sizes (:func:`selection_at_lab_sizes`, about four minutes)."""
     return (_forward_kinematics(n_poses, seed) + _identification_jacobians(n_poses, seed, symbolic)
-            + _calibration(seed) + _pose_selection(seed) + selection_at_lab_sizes(seed))
+            + _calibration(seed) + _pose_selection(seed) + (selection_at_lab_sizes(seed) if lab_sizes else []))

@@ -126,7 +126,7 @@ def _command_rank(args) -> int:
 def _command_bench(args) -> int:
     from linkcal.book.bench import run_benchmarks
 
-    records = run_benchmarks(n_poses=args.poses, seed=args.seed, symbolic=args.symbolic)
+    records = run_benchmarks(n_poses=args.poses, seed=args.seed, symbolic=args.symbolic, lab_sizes=args.lab_sizes)
     if args.json:
         print(json.dumps([r.as_dict() for r in records], indent=1, allow_nan=False))
         return 0
@@ -137,6 +137,8 @@ def _command_bench(args) -> int:
         floor = f"{r.floor_seconds:10.4f}" if r.floor_seconds else ""
         over_floor = f"{r.seconds / r.floor_seconds:7.2f}x" if r.floor_seconds else ""
         print(f"{r.name:<80} {r.seconds:11.6f} {baseline:>11} {ratio:>9} {floor:>10} {over_floor:>8}")
+        if r.note:
+            print(f"    {r.note}")
     return 0
 
 
@@ -210,6 +212,9 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     bench.add_argument("--seed", type=non_negative_int, default=0, help="seed of the random configurations")
     bench.add_argument("--symbolic", action="store_true",
                        help="also time the sympy Jacobians of thesis methods 1 and 2 (about a minute)")
+    bench.add_argument("--lab-sizes", action="store_true",
+                       help="also time pose selection at lab sizes: O1 exchange on 1000 and 500 candidates "
+                            "beside the direct evaluation, branch and bound on 500 for 120 s (about four minutes)")
     bench.add_argument("--json", action="store_true",
                        help='one JSON list of records with "name", "seconds", "baseline_seconds", '
                             '"thesis_seconds", "floor_seconds" (a bare batched factorisation of the same '
