@@ -255,6 +255,14 @@ def test_swap_gains_are_determinant_ratios():
     np.testing.assert_allclose(np.einsum("kri,krj->kij", factors, factors), information, atol=1e-12)
 
 
+def test_low_rank_elimination_hands_singular_subsets_to_the_direct_evaluation(pool):
+    """Below 18 rows every removal leaves a singular subset: the direct evaluation ranks those removals."""
+    information = information_matrices(pool)
+    fast, direct = (elimination_search(information, 2, "O1", low_rank=flag) for flag in (True, False))
+    assert fast.extra["removed_in_order"].tolist() == direct.extra["removed_in_order"].tolist()
+    assert fast.evaluations == direct.evaluations
+
+
 def test_low_rank_exchange_from_a_singular_start_equals_the_direct_one(models, rng):
     information = information_matrices(exact_jacobian(models[1], random_joints(rng, 12))[..., models[1].parameters.free])
     information[:3] = 0.0  # a start of poses 0 to 2 has no information: no inverse to update

@@ -38,6 +38,9 @@ __all__ = ["REFRESH", "pose_factors", "eliminate_log_det", "swap_gains", "exchan
 
 #: the elimination search recomputes its inverse from the summed information every this many removals
 REFRESH = 32
+#: a removal that keeps less than this ``log det`` gain (a factor 1e-8 of the determinant) may leave a
+#: rank-deficient subset: the elimination hands over to the direct evaluation there
+LARGEST_LOSS = float(np.log(1e-8))
 #: a pivot of ``M_k``'s factorisation below this fraction of its largest diagonal entry is rounding
 FACTOR_RTOL = 1e-12
 
@@ -71,7 +74,16 @@ def pose_factors(information) -> np.ndarray:
 
 
 def _whitened(factors, total) -> np.ndarray:
-    """``F_k C⁻ᵀ`` with ``C`` the Cholesky factor of ``total``, so that ``W_ab = G_a G_bᵀ``."""
+    """``F_k C⁻ᵀ`` with ``C`` the Cholesky factor of ``total``, so that ``W_ab = G_a G_bᵀ``.
+
+    Raises :class:`numpy.linalg.LinAlgError` when ``total`` is rank-deficient by the rule of
+    :func:`linkcal.selection.search.pool_rank`: there the determinant is rounding, and the
+    callers hand over to the direct evaluation, which ranks such subsets as the searches always have.
+    """
+    from linkcal.selection.search import pool_rank
+
+    if pool_rank(total[None]) < len(total):
+        raise np.linalg.LinAlgError("rank-deficient information")
     inverse_factor = np.linalg.inv(np.linalg.cholesky(total))
     return factors @ inverse_factor.T
 
@@ -93,9 +105,9 @@ def eliminate_log_det(information, keep: int, refresh: int = REFRESH, factors=No
 
     Returns ``(current, removed, evaluations)``: the indices left (sorted), the removed ones in
     order and the removals evaluated. ``factors`` are :func:`pose_factors`' (computed when not
-    given). Stops early, with fewer poses removed, when the poses
-    left are singular (every removal loses the full rank); the caller continues there with the
-    direct evaluation, which ranks singular subsets.
+    given). Stops early, with fewer poses removed, when the poses left are rank-deficient or
+    the best removal loses more than :data:`LARGEST_LOSS` (it may leave them so); the caller
+    continues there with the direct evaluation, which ranks such subsets.
     """
     information = np.asarray(information, dtype=float)
     factors = pose_factors(information) if factors is None else factors
@@ -118,8 +130,9 @@ def eliminate_log_det(information, keep: int, refresh: int = REFRESH, factors=No
         for _ in range(min(refresh, len(current) - keep)):
             gains = np.where(alive, _log_det_last(identity - cross), -np.inf)
             worst = int(np.argmax(gains))
-            if not np.isfinite(gains[worst]):
-                singular = True  # every removal loses the full rank: the direct evaluation ranks them
+            if not gains[worst] > LARGEST_LOSS:
+                # every removal loses (nearly) the full rank: the direct evaluation ranks them
+                singular = True
                 break
             evaluations += int(alive.sum())
             alive[worst] = False
@@ -198,8 +211,9 @@ def exchange_log_det(information, selected, max_rounds: int, min_gain: float, fa
     Every round computes all ``keep × (N − keep)`` swap gains as ``2r × 2r``
     determinants of cross terms (module docstring); ties go to the lowest
     (position in ``selected``, position among the others) pair, as in the
-    direct search. Returns ``(selected, evaluations, rounds, finished)``;
-    ``finished`` is False when a subset was singular (no inverse) and the
+    direct search. Returns ``(selected, evaluations, rounds, finished, swaps)``
+    (``swaps``: the (pose out, pose in) pairs applied, in order);
+    ``finished`` is False when a subset was rank-deficient (no inverse) and the
     caller must continue with the direct evaluation. ``factors`` as in :func:`eliminate_log_det`.
     """
     information = np.asarray(information, dtype=float)
@@ -207,20 +221,21 @@ def exchange_log_det(information, selected, max_rounds: int, min_gain: float, fa
     n_poses, rank, _ = factors.shape
     identity = np.eye(rank)
     selected = np.sort(np.asarray(selected, dtype=int))
-    evaluations, rounds = 0, 0
+    evaluations, rounds, swaps = 0, 0, []
     while rounds < max_rounds:
         outside = np.setdiff1d(np.arange(n_poses), selected)
         if outside.size == 0:
-            return selected, evaluations, rounds, True
+            return selected, evaluations, rounds, True, swaps
         try:
             whitened = _whitened(factors, information[selected].sum(axis=0))
         except np.linalg.LinAlgError:
-            return selected, evaluations, rounds, False
+            return selected, evaluations, rounds, False, swaps
         rounds += 1
         gains = swap_gains(whitened[selected], whitened[outside])
         evaluations += gains.size
         i, j = np.unravel_index(int(np.argmax(gains)), gains.shape)
         if not gains[i, j] > min_gain:
-            return selected, evaluations, rounds, True
+            return selected, evaluations, rounds, True, swaps
+        swaps.append((int(selected[i]), int(outside[j])))
         selected = np.sort(np.concatenate([np.delete(selected, i), [outside[j]]]))
-    return selected, evaluations, rounds, True
+    return selected, evaluations, rounds, True, swaps

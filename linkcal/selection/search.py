@@ -148,7 +148,11 @@ def _eliminate(information, keep: int, criterion: str, m: int, convention: str, 
 
         left, order_removed, evaluations = eliminate_log_det(information, keep, factors=factors)
         current = left.tolist()
-    total = information[current].sum(axis=0)
+    # the direct steps' total as the direct search forms it, to the last bit (it ranks rounding when
+    # the subset is rank-deficient, which is where the low-rank updates hand over)
+    total = information.sum(axis=0)
+    for removed in order_removed:
+        total = total - information[removed]
     while len(current) > keep:
         candidates = total[None] - information[current]
         values = criteria_from_information(candidates, m, convention)[criterion]
@@ -265,13 +269,16 @@ def exchange_search(information, keep: int, criterion: str = "O1", start=None, m
         selected = np.unique(np.asarray(start, dtype=int))
         if len(selected) != keep or selected.min() < 0 or selected.max() >= n:
             raise InputError(f"the start must be {keep} distinct pose indices of the pool")
-    evaluations, rounds, finished = 0, 0, False
+    evaluations, rounds, finished, swaps, start_subset = 0, 0, False, [], selected
     if fast:
         # O1 is exp(log det / 2m) (thesis convention: exp(log det / m) / √m): the same relative 1e-12
         min_gain = (m if convention == "thesis" else 2 * m) * math.log1p(1e-12)
-        selected, evaluations, rounds, finished = exchange_log_det(information, selected, max_rounds, min_gain,
-                                                                   factors)
-    total = information[selected].sum(axis=0)
+        selected, evaluations, rounds, finished, swaps = exchange_log_det(information, selected, max_rounds,
+                                                                          min_gain, factors)
+    # the total as the direct search forms it (one sum, then one swap at a time), to the last bit
+    total = information[start_subset].sum(axis=0)
+    for out, into in swaps:
+        total = total - information[out] + information[into]
     current = criteria_from_information(total, m, convention)[criterion]
     while not finished and rounds < max_rounds:
         outside = np.setdiff1d(np.arange(n), selected)
