@@ -7,19 +7,13 @@ Every subcommand prints a readable report, or one JSON object with
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import os
 import sys
 
 import numpy as np
 
-from linkcal.cli import calibrate as calibration_cli
-
-from linkcal.cli import measurement as measurement_cli
-from linkcal.cli import selection as selection_cli
-from linkcal.cli import batch as batch_cli
-from linkcal.cli import scorecard as scorecard_cli
-from linkcal.cli import urdf as urdf_cli
 from linkcal.cli.args import (REPORT_MEMORY_LIMIT_MB, LinkcalParser, add_chain_arguments, add_measurement_argument,
                               add_poses_argument, chain_from_args, check_limit, float_range, measurement_for, plausible_number,
                               int_range, poses_from_args, positive_float, positive_int, non_negative_int)
@@ -28,6 +22,19 @@ from linkcal.kinematics.transforms import euler_zyx_from_transform
 from linkcal.kinematics.units import ANGLE, LENGTH
 
 __all__ = ["main"]
+
+#: the subcommands registered by the other modules of the package, in the order of the help. A command
+#: line builds only its own command's parser, so it imports only that module (a core command never loads
+#: the thesis's campaign twin, which the campaign command's help describes); the full parser (for
+#: ``linkcal --help`` or an unknown command) registers them all.
+COMMAND_MODULES = {
+    "campaign": "linkcal.cli.measurement", "filter": "linkcal.cli.measurement",
+    "calibrate": "linkcal.cli.calibrate",
+    "select": "linkcal.cli.selection", "simulate": "linkcal.cli.selection",
+    "batch": "linkcal.cli.batch",
+    "scorecard": "linkcal.cli.scorecard",
+    "import-urdf": "linkcal.cli.urdf", "export-urdf": "linkcal.cli.urdf",
+}
 
 
 def _parse_joints(text: str, chain, degrees: bool) -> np.ndarray:
@@ -118,7 +125,7 @@ def _command_rank(args) -> int:
 def _command_bench(args) -> int:
     from linkcal.book.bench import run_benchmarks
 
-    records = run_benchmarks(n_poses=args.poses, seed=args.seed, symbolic=args.symbolic)
+    records = run_benchmarks(n_poses=args.poses, seed=args.seed, symbolic=args.symbolic, lab_sizes=args.lab_sizes)
     if args.json:
         print(json.dumps([r.as_dict() for r in records], indent=1, allow_nan=False))
         return 0
@@ -129,10 +136,14 @@ def _command_bench(args) -> int:
         floor = f"{r.floor_seconds:10.4f}" if r.floor_seconds else ""
         over_floor = f"{r.seconds / r.floor_seconds:7.2f}x" if r.floor_seconds else ""
         print(f"{r.name:<80} {r.seconds:11.6f} {baseline:>11} {ratio:>9} {floor:>10} {over_floor:>8}")
+        if r.note:
+            print(f"    {r.note}")
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The ``linkcal`` parser; with ``command`` (a subcommand's name), only that subcommand's module is
+    imported and registered (:data:`COMMAND_MODULES`)."""
     parser = LinkcalParser(
         prog="linkcal",
         description="Kinematic calibration of serial DH/MDH chains with planar four-bar closures, "
@@ -200,17 +211,19 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--seed", type=non_negative_int, default=0, help="seed of the random configurations")
     bench.add_argument("--symbolic", action="store_true",
                        help="also time the sympy Jacobians of thesis methods 1 and 2 (about a minute)")
+    bench.add_argument("--lab-sizes", action="store_true",
+                       help="also time pose selection at lab sizes: O1 exchange on 1000 and 500 candidates "
+                            "beside the direct evaluation, branch and bound on 500 for 120 s (about four minutes)")
     bench.add_argument("--json", action="store_true",
                        help='one JSON list of records with "name", "seconds", "baseline_seconds", '
                             '"thesis_seconds", "floor_seconds" (a bare batched factorisation of the same '
                             'number of matrices)')
     bench.set_defaults(handler=_command_bench)
-    measurement_cli.register(sub)
-    calibration_cli.register(sub)
-    selection_cli.register(sub)
-    batch_cli.register(sub)
-    scorecard_cli.register(sub)
-    urdf_cli.register(sub)
+    wanted = COMMAND_MODULES.get(command)
+    own = command in sub.choices  # pose, rank and bench need no other module
+    for module in dict.fromkeys(COMMAND_MODULES.values()):
+        if not own and (wanted is None or module == wanted):
+            importlib.import_module(module).register(sub)
     return parser
 
 
@@ -220,7 +233,8 @@ INTERRUPTED_EXIT_CODE = 130
 
 def main(argv=None) -> int:
     try:
-        parser = build_parser()
+        words = sys.argv[1:] if argv is None else list(argv)
+        parser = build_parser(words[0] if words else None)
         args = parser.parse_args(argv)
         return args.handler(args)
     except KeyboardInterrupt:
