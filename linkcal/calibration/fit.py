@@ -45,12 +45,16 @@ from linkcal.kinematics.transforms import euler_zyx_from_transform
 from linkcal.kinematics.units import DISPLAY_UNIT, to_display
 
 __all__ = ["OBJECTIVES", "DEFAULT_OBJECTIVE", "METHODS", "pose_residuals", "CalibrationResult", "calibrate",
-           "parameter_covariance", "RankDeficientError", "check_bounds", "MAX_BOUND_FACTOR"]
+           "parameter_covariance", "RankDeficientError", "check_bounds", "MAX_BOUND_FACTOR",
+           "DEFAULT_ROTATION_WEIGHT"]
 
 OBJECTIVES = ("thesis", "pose", "position")
 DEFAULT_OBJECTIVE = "pose"
 #: solvers of :func:`calibrate`: least squares to convergence, or a general minimiser with absolute stopping
 METHODS = ("trf", "slsqp")
+#: metres that one radian of orientation error counts as in the "pose" and "thesis" objectives (1 m per
+#: rad, i.e. 17.45 mm per degree: the objectives' own units, the library's long-standing default)
+DEFAULT_ROTATION_WEIGHT = 1.0
 #: central-difference step of the residual Jacobian (SI units: m or rad)
 JACOBIAN_STEP = 1e-6
 
@@ -255,7 +259,8 @@ class CalibrationResult:
 
 def calibrate(chain: Chain, q, measured_tool2world, objective: str = DEFAULT_OBJECTIVE, start=None,
               free=None, max_evaluations: int = 200, tolerance: float = 1e-12,
-              variance: str = "grouped", method: str = "trf") -> CalibrationResult:
+              variance: str = "grouped", method: str = "trf",
+              rotation_weight: float = DEFAULT_ROTATION_WEIGHT) -> CalibrationResult:
     """Calibrate ``chain`` to measured tool poses by bounded least squares (thesis 7.1, 7.2).
 
     The lower-level step of :func:`linkcal.calibrate_and_verify`, which adds the identifiability check,
@@ -284,6 +289,8 @@ def calibrate(chain: Chain, q, measured_tool2world, objective: str = DEFAULT_OBJ
         ``parameter_covariance``.
     method : str
         The solver (default ``"trf"``, trust-region reflective).
+    rotation_weight : float
+        Metres one radian of orientation residual counts as (``"pose"`` and ``"thesis"``; default 1).
 
     Returns
     -------
@@ -317,12 +324,14 @@ def calibrate(chain: Chain, q, measured_tool2world, objective: str = DEFAULT_OBJ
         return values
 
     reference = _MeasuredPoses(measured, objective)
+    # rows of a pose: three translations (m) and three rotations, which count as rotation_weight m per rad
+    scale = (np.ones(3) if objective == "position" else np.repeat([1.0, float(rotation_weight)], 3)) / np.sqrt(n)
 
     def residuals(x):
-        return reference.residuals(chain.forward(q, full(x))).ravel() / np.sqrt(n)
+        return (reference.residuals(chain.forward(q, full(x))) * scale).ravel()
 
     def jacobian(x):
-        return _residual_jacobian(chain, q, reference, full(x), free_index) / np.sqrt(n)
+        return _residual_jacobian(chain, q, reference, full(x), free_index) * np.tile(scale, n)[:, None]
 
     x0 = np.clip(start[free_index], lower + 1e-12 * (upper - lower), upper - 1e-12 * (upper - lower))
     timer = time.perf_counter()

@@ -31,15 +31,19 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pandas as pd
 
-from linkcal.calibration.fit import CalibrationResult, RankDeficientError, calibrate, check_bounds
+from linkcal.calibration.fit import (DEFAULT_ROTATION_WEIGHT, CalibrationResult, RankDeficientError, calibrate,
+                                     chain_with_values, check_bounds)
 from linkcal.calibration.pose_errors import (pose_error_components, pose_error_distance_angle_rms,
                                               pose_error_rms, position_distance, rotation_error)
 from linkcal.errors import InputError
 from linkcal.files import json_scalar
 from linkcal.identification import jacobians
 from linkcal.identification.identifiability import DEFAULT_RTOL, dependent_groups, numerical_rank, propose_held
+from linkcal.calibration.registration import Registration, register_frames
 from linkcal.kinematics.chain import Chain
-from linkcal.kinematics.units import DISPLAY_UNIT, to_display
+from linkcal.kinematics.frames import (ROTATION_KEYS, TRANSLATION_KEYS, frame_parameters, human_values,
+                                       regular_frames, regular_values)
+from linkcal.kinematics.units import ANGLE, DISPLAY_UNIT, LENGTH, to_display
 from linkcal.measurement.filtering import CUTOFF_FACTOR, error_cutoffs
 
 if TYPE_CHECKING:  # the pose-set container lives in the measurement package
@@ -48,12 +52,17 @@ if TYPE_CHECKING:  # the pose-set container lives in the measurement package
 __all__ = ["STAGES", "HELD_CHOICES", "BARELY_DETERMINED_RATIO", "CONDITION_WARNING", "UnidentifiableError",
            "CalibrationReport", "calibrate_and_verify", "split_pose_set", "identification_matrix",
            "stage_rms", "error_cutoff_filter", "CUTOFF_FACTOR", "perturbed_start", "compare_with_truth",
-           "truth_error_rms", "model_errors"]
+           "truth_error_rms", "model_errors", "FRAME_BOUNDS", "registered_chain"]
 
 #: the stages whose RMS errors a report gives
 STAGES = ("initial", "calibrated", "verification_initial", "verification")
-#: ``"model"``: hold what the chain file holds; ``"auto"``: hold the identifiability report's proposal
-HELD_CHOICES = ("model", "auto")
+#: ``"model"``: hold what the chain file holds; ``"auto"``: hold those and the dependent free parameters
+#: the identifiability report proposes; ``"recompute"``: hold the report's proposal from all parameters
+HELD_CHOICES = ("model", "auto", "recompute")
+#: bounds of a registered frame's parameters about the registered start (SI): a frame is only known
+#: from the nominal chain before the fit, which the link errors (a few mm and tenths of a degree per
+#: joint, over a metre of arm) move by centimetres and degrees, far more than a link correction's bound
+FRAME_BOUNDS = {LENGTH: 0.25, ANGLE: 0.35}
 #: fewer residuals than this many per free parameter make a fit "barely determined"
 BARELY_DETERMINED_RATIO = 2.0
 #: condition number of the identification Jacobian (columns scaled to unit norm) above which a
@@ -260,7 +269,7 @@ class CalibrationReport:
                                                                            result.free) if f])))
         parameters = [{"name": row.parameter, "unit": row.unit, "nominal": json_scalar(float(row.nominal)),
                        "updated": json_scalar(float(row.updated)), "change": json_scalar(float(row.change)),
-                       "std": json_scalar(float(row.std)), "bound": json_scalar(float(bounds[row.parameter])),
+                       "std": None if row.at_bound else json_scalar(float(row.std)), "bound": json_scalar(float(bounds[row.parameter])),
                        "at_bound": bool(row.at_bound),
                        "poorly_identified": row.parameter in self.poorly_identified}
                       for row in table.itertuples()]
@@ -304,14 +313,17 @@ def _check_residual_count(chain: Chain, calibration: "PoseSet") -> None:
 
 
 def _held_for_identifiability(chain: Chain, matrix: np.ndarray, held: str):
-    """The chain with the held set to fit, and the names ``held="auto"`` chose."""
+    """The chain with the held set to fit, and the names ``held`` "auto" or "recompute" chose."""
     names = list(chain.parameters.names)
     scaled = _unit_columns(matrix)
-    if held == "auto":
+    if held == "recompute":
         proposed = propose_held(scaled, names, DEFAULT_RTOL)
         return replace(chain, parameters=chain.parameters.with_held(proposed)), proposed
     free = chain.parameters.free
     free_names = [n for n, f in zip(names, free) if f]
+    if held == "auto":  # the file's held set stays held; only dependent free parameters are added
+        proposed = propose_held(scaled[:, free], free_names, DEFAULT_RTOL) if free.any() else []
+        return chain.with_held(list(chain.parameters.held_names) + list(proposed)), list(proposed)
     rank = numerical_rank(scaled[:, free], DEFAULT_RTOL)
     if rank < len(free_names):
         groups = dependent_groups(scaled[:, free], free_names, DEFAULT_RTOL)
@@ -324,10 +336,52 @@ def _held_for_identifiability(chain: Chain, matrix: np.ndarray, held: str):
     return chain, []
 
 
+def registered_chain(chain: Chain, poses: "PoseSet | None" = None, register: bool = True):
+    """The chain a calibration fits: frames regular about the registered (or nominal) frames.
+
+    Parameters
+    ----------
+    chain : Chain
+        As read from its file.
+    poses : PoseSet, optional
+        Measured poses; without them (or with ``register`` False) the frames stay nominal.
+    register : bool
+        Register the frames first (:func:`linkcal.calibration.registration.register_frames`).
+
+    Returns
+    -------
+    (Chain, Registration or None)
+        The chain of :func:`linkcal.kinematics.frames.regular_frames` whose nominal frames are the
+        registered ones, the registered frames' parameters bounded by at least :data:`FRAME_BOUNDS`
+        about them; and what registration found (None when nothing was registered).
+    """
+    measured = poses is not None and poses.measurement in _ROWS and poses.tool2world is not None
+    if not (register and measured):
+        return regular_frames(chain), None
+    registration = register_frames(chain, poses.q, poses.tool2world, poses.measurement)
+    regular = regular_frames(chain, references=registration.references)
+    bound = regular.parameters.bound.copy()
+    for frame in registration.references:
+        for keys in (TRANSLATION_KEYS, ROTATION_KEYS):
+            index = frame_parameters(regular, frame, keys)
+            if index is not None:
+                kind = regular.parameters.kinds[index[0]]
+                bound[index] = np.maximum(bound[index], FRAME_BOUNDS[kind])
+    parameters = replace(regular.parameters, bound=bound)
+    return replace(regular, parameters=parameters), registration
+
+
+def _frames_text(registration: Registration) -> str:
+    parts = [f"{frame.replace('_', '-')} moved {moved * 1e3:.1f} mm and turned {np.degrees(turned):.1f} deg"
+             for frame, (moved, turned) in registration.moved.items()]
+    return "; ".join(parts)
+
+
 def calibrate_and_verify(chain: Chain, calibration: "PoseSet", verification: "PoseSet | None" = None, *,
                          objective: str | None = None, held: str = "model", start=None,
-                         max_evaluations: int = 200, variance: str = "grouped") -> CalibrationReport:
-    """Calibrate ``chain`` on ``calibration`` and verify on ``verification`` (thesis 7.2).
+                         max_evaluations: int = 200, variance: str = "grouped", register: bool = True,
+                         rotation_weight: float = DEFAULT_ROTATION_WEIGHT) -> CalibrationReport:
+    """Register the frames, calibrate ``chain`` on ``calibration`` and verify on ``verification`` (thesis 7.2).
 
     Parameters
     ----------
@@ -340,22 +394,32 @@ def calibrate_and_verify(chain: Chain, calibration: "PoseSet", verification: "Po
     objective : {"pose", "thesis", "position"}, optional
         See ``linkcal.calibration.fit``; default "pose" for full poses and
         "position" for position-only sets (the only one they allow).
-    held : {"model", "auto"}
+    held : {"model", "auto", "recompute"}
         "model" fits the chain's free parameters and stops with an
         :class:`UnidentifiableError` (listing the dependent groups) if the
-        calibration configurations cannot identify them all; "auto" replaces
-        the chain's held set with the minimal set the identifiability analysis
-        at these configurations proposes (thesis 4.1, 7.2).
+        calibration configurations cannot identify them all; "auto" holds the
+        chain's held set and adds the free parameters the identifiability
+        analysis at these configurations finds dependent (thesis 4.1, 7.2);
+        "recompute" replaces the chain's held set with the analysis' proposal
+        from all parameters.
     start : (P,) array, optional
-        Initial parameter values (default nominal), SI.
+        Initial parameter values (default nominal, or registered frames), SI, in the file's angles.
     max_evaluations : int
         Limit of residual evaluations of the solver.
     variance : {"grouped", "pooled"}
         How standard deviations are estimated (``linkcal.calibration.fit.parameter_covariance``).
+    register : bool
+        Estimate world-to-base and tool in closed form first and start the fit there, their bounds
+        at least :data:`FRAME_BOUNDS` about the registered frames (default); False starts at the file's.
+    rotation_weight : float
+        Metres that one radian of orientation error counts as in the "pose" and "thesis" objectives
+        (default 1 m per rad, 17.45 mm per degree).
 
     Returns
     -------
     CalibrationReport
+        Identifiability is judged at the registered nominal with the calibration configurations
+        (``extra["identifiability"]`` says so); ``extra["registration"]`` says what registration found.
 
     Raises
     ------
@@ -375,13 +439,17 @@ def calibrate_and_verify(chain: Chain, calibration: "PoseSet", verification: "Po
     if measurement == "position" and objective != "position":
         raise InputError(f"the calibration poses measure positions only; the {objective!r} objective needs "
                          "orientations: use the 'position' objective", calibration.source)
+    if not (np.isfinite(rotation_weight) and rotation_weight > 0):
+        raise InputError(f"the rotation weight must be a positive number, got {rotation_weight:g}",
+                         calibration.source)
     if held == "model":
         # before any Jacobian: a bad chain file or too few poses is the first thing to hear about
         check_bounds(chain)
         _check_residual_count(chain, calibration)
-    matrix = identification_matrix(chain, calibration.q, measurement)
-    fitted, held_auto = _held_for_identifiability(chain, matrix, held)
-    if held == "auto":
+    regular, registration = registered_chain(chain, calibration, register)
+    matrix = identification_matrix(regular, calibration.q, measurement)
+    fitted, held_auto = _held_for_identifiability(regular, matrix, held)
+    if held != "model":
         check_bounds(fitted)
         _check_residual_count(fitted, calibration)
     free = fitted.parameters.free
@@ -389,12 +457,19 @@ def calibrate_and_verify(chain: Chain, calibration: "PoseSet", verification: "Po
     singular = np.linalg.svd(_unit_columns(matrix)[:, free], compute_uv=False)
     condition = float(singular[0] / singular[-1]) if singular[-1] > 0 else float("inf")
 
-    result = calibrate(fitted, calibration.q, calibration.tool2world, objective=objective, start=start,
-                       max_evaluations=max_evaluations, variance=variance)
+    regular_start = None if start is None else regular_values(fitted, start, chain)
+    fit = calibrate(fitted, calibration.q, calibration.tool2world, objective=objective, start=regular_start,
+                    max_evaluations=max_evaluations, variance=variance, rotation_weight=rotation_weight)
+    # back to the file's angles: same forward kinematics, the bounds and held set the fit used
+    human = replace(fitted, frame_rotations=dict(chain.frame_rotations),
+                    parameters=replace(fitted.parameters, nominal=chain.parameters.nominal.copy()))
+    values, fit_start = human_values(fitted, fit.values, chain), human_values(fitted, fit.start, chain)
+    result = replace(fit, chain=chain_with_values(human, values), nominal=chain.parameters.nominal.copy(),
+                     start=fit_start, values=values)
     names = fitted.parameters.names
     bound = fitted.parameters.bound
     at_bound = [names[i] for i in np.flatnonzero(result.at_bound)]
-    poorly = [names[i] for i in np.flatnonzero(free & (result.std > bound))]
+    poorly = [names[i] for i in np.flatnonzero(free & (result.std > bound) & ~result.at_bound)]
     barely = n_residuals < BARELY_DETERMINED_RATIO * n_free
 
     warnings = []
@@ -406,30 +481,40 @@ def calibrate_and_verify(chain: Chain, calibration: "PoseSet", verification: "Po
         warnings.append(f"the scaled identification Jacobian at the calibration poses has condition number "
                         f"{condition:.1e}: some parameter combinations are poorly determined")
     if at_bound:
-        warnings.append(f"{len(at_bound)} parameter(s) ended on their calibration bound: {', '.join(at_bound)} "
-                        "(bounds too tight, or an error the model cannot represent)")
+        remedy = ("widen their bounds in the chain file, hold them, or check the pose table's units and "
+                  "frames" if register else
+                  "drop --no-register (or register=False) so that the frames start where the tracker "
+                  "sees the robot, or widen their bounds in the chain file")
+        warnings.append(f"{len(at_bound)} parameter(s) ended on their calibration bound and have no standard "
+                        f"deviation: {', '.join(at_bound)}; {remedy}")
     if poorly:
         warnings.append(f"standard deviation larger than the bound for {', '.join(poorly)}: these poses do "
                         "not identify them")
     if not result.success:
         warnings.append(f"the solver did not converge: {result.message}")
 
-    rms = {"initial": stage_rms(fitted, calibration, result.start),
-           "calibrated": stage_rms(fitted, calibration, result.values),
+    rms = {"initial": stage_rms(human, calibration, result.start),
+           "calibrated": stage_rms(human, calibration, result.values),
            "verification_initial": None, "verification": None}
     if verification is not None:
-        rms["verification_initial"] = stage_rms(fitted, verification, result.start)
-        rms["verification"] = stage_rms(fitted, verification, result.values)
+        rms["verification_initial"] = stage_rms(human, verification, result.start)
+        rms["verification"] = stage_rms(human, verification, result.values)
 
     def ids(poses):
         return None if poses is None or poses.ids is None else list(poses.ids)
 
+    extra = {"registered": registration is not None,
+             "registration": None if registration is None else registration.as_dict(),
+             "identifiability": (f"judged at the {'registered' if registration is not None else 'nominal'} "
+                                 f"frames with the {len(calibration)} calibration configurations "
+                                 f"({measurement} rows)"),
+             "rotation_weight_mm_per_deg": json_scalar(float(rotation_weight * 1e3 * np.pi / 180))}
     return CalibrationReport(
-        result=result, chain=fitted, measurement=measurement, objective=objective, held=held,
+        result=result, chain=human, measurement=measurement, objective=objective, held=held,
         held_auto=list(held_auto), rms=rms, at_bound=at_bound, poorly_identified=poorly, warnings=warnings,
         n_calibration=len(calibration), n_verification=0 if verification is None else len(verification),
         n_residuals=n_residuals, n_free=n_free, condition_number=condition, barely_determined=barely,
-        calibration_ids=ids(calibration), verification_ids=ids(verification))
+        calibration_ids=ids(calibration), verification_ids=ids(verification), extra=extra)
 
 
 # ------------------------------------------------------------------ studies with a known truth

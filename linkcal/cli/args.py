@@ -20,6 +20,7 @@ from linkcal.errors import InputError
 __all__ = ["LinkcalParser", "parse_number", "finite_float", "positive_float", "non_negative_float",
            "float_range", "positive_int", "non_negative_int", "int_range", "add_chain_arguments",
            "chain_from_args", "add_poses_argument", "poses_from_args", "add_measurement_argument",
+           "column_names", "add_ignore_columns_argument",
            "measurement_for", "check_limit"]
 
 #: the one number grammar of the command line
@@ -169,7 +170,22 @@ def poses_from_args(args, chain):
                          + hint, "--poses")
     from linkcal.measurement.poses import read_poses
 
-    return read_poses(path, chain)
+    return read_poses(path, chain, ignore_columns=getattr(args, "ignore_columns", None) or ())
+
+
+def column_names(text: str) -> tuple[str, ...]:
+    """``type=``: comma-separated column names (none empty)."""
+    names = tuple(name.strip() for name in text.split(","))
+    if not all(names):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of column names")
+    return names
+
+
+def add_ignore_columns_argument(parser) -> None:
+    """``--ignore-columns NAMES``: pose-table columns not to read."""
+    parser.add_argument("--ignore-columns", type=column_names, default=(), metavar="NAMES",
+                        help="comma-separated columns of the pose tables not to read (a tracker export's "
+                             "extra columns, e.g. frame,marker_rms_mm); each must exist")
 
 
 def add_measurement_argument(parser) -> None:

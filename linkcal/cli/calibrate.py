@@ -13,15 +13,17 @@ from pathlib import Path
 
 import numpy as np
 
-from linkcal.cli.args import (add_chain_arguments, add_poses_argument, chain_from_args,
-                              default_recording_from_args, finite_float, non_negative_int,
-                              poses_from_args)
+from linkcal.cli.args import (add_chain_arguments, add_ignore_columns_argument, add_poses_argument,
+                              chain_from_args, default_recording_from_args, finite_float, non_negative_int,
+                              positive_float, poses_from_args)
 from linkcal.errors import InputError
 
 __all__ = ["register", "check_writable"]
 
 #: default share of the poses that calibrate when nothing else verifies (thesis 5.2.2)
 DEFAULT_SPLIT = 0.7
+#: the default --weight: 1 m per rad in mm per degree
+_DEFAULT_WEIGHT = 1e3 * np.pi / 180
 _RMS_COLUMNS = (("translation_mm", "mm"), ("rotation_deg", "deg"), ("distance_mm", "mm"), ("angle_deg", "deg"))
 
 
@@ -57,11 +59,18 @@ def _resolve_split(args) -> float:
     return split
 
 
-def _filter(poses, chain, source):
-    from linkcal.calibration.workflow import error_cutoff_filter
+def _filter(poses, chain, register: bool):
+    """The error cutoffs against the registered model (against the file's frames every pose of a tracker
+    far from the base is equally wrong and none stands out)."""
+    from linkcal.calibration.workflow import error_cutoff_filter, registered_chain
 
-    kept = error_cutoff_filter(poses, chain)
-    return poses.subset(np.flatnonzero(kept)), {"before_filter": len(poses), "after_filter": int(kept.sum())}
+    model, registration = registered_chain(chain, poses, register)
+    kept = error_cutoff_filter(poses, model)
+    return poses.subset(np.flatnonzero(kept)), {"before_filter": len(poses), "after_filter": int(kept.sum()),
+                                                "against": "registered frames" if registration else "the "
+                                                "chain file's frames",
+                                                "removed_ids": None if poses.ids is None else
+                                                [i for i, k in zip(poses.ids, kept) if not k]}
 
 
 def _read_inputs(args, chain):
@@ -79,7 +88,7 @@ def _read_inputs(args, chain):
                       "after_error_cutoffs": counts["after_error_cutoffs"]}
     poses = poses_from_args(args, chain)
     if args.filter:
-        return _filter(poses, chain, str(args.poses))
+        return _filter(poses, chain, args.register)
     return poses, None
 
 
@@ -104,11 +113,12 @@ def _command_calibrate(args) -> int:
     if args.verify is not None:
         from linkcal.measurement.poses import read_poses
 
-        extra = read_poses(args.verify, chain)
+        extra = read_poses(args.verify, chain, ignore_columns=args.ignore_columns)
         verification = extra if verification is None else _join(verification, extra)
     try:
         report = calibrate_and_verify(chain, calibration, verification, objective=args.objective,
-                                      held=args.held)
+                                      held=args.held, register=args.register,
+                                      rotation_weight=args.weight * 180 / np.pi / 1e3)
     except UnidentifiableError as exc:
         groups = "; ".join("{" + ", ".join(g) + "}" for g in exc.groups)
         raise InputError(f"the calibration poses cannot identify every free parameter; dependent groups: "
@@ -123,7 +133,8 @@ def _command_calibrate(args) -> int:
         source = f"--model {args.model}" if args.chain is None else f"--chain {args.chain}"
         data = f"--data {args.data}" if args.data is not None else f"--poses {args.poses}"
         header = (f"Calibrated by: linkcal calibrate {source} {data} --split {split} --seed {args.seed} "
-                  f"--objective {report.objective} --held {args.held}")
+                  f"--objective {report.objective} --held {args.held}"
+                  + ("" if args.register else " --no-register"))
         if report.rms["verification"] is not None:
             header += (f"\nVerification RMS distance {report.rms['verification']['distance_mm']:.3f} mm on "
                        f"{report.n_verification} poses")
@@ -140,25 +151,51 @@ def _command_calibrate(args) -> int:
     return 0
 
 
+def _stds(result) -> list[str]:
+    """Each free parameter's standard deviation, or "at bound" (a bound hides the parameter's spread)."""
+    table = result.table()
+    return ["at bound" if at else f"{std:.3f}" for std, at in zip(table["std"], table["at_bound"])]
+
+
 def _print_text(report, out, args) -> None:
     result = report.result
+    thesis = args.chain is None  # the thesis's own models keep the thesis's name for its RMS definition
     print(f"{report.chain.name} calibrated on {report.n_calibration} poses of {out['data']} "
           f"({report.measurement} measurements, {report.objective} objective, {result.n_evaluations} "
           f"evaluations, {result.seconds:.2f} s)")
+    registration = out.get("registration")
+    if registration is not None:
+        moved = "; ".join(f"{frame.replace('_', '-')} at x {f['x_mm']:.1f}, y {f['y_mm']:.1f}, z {f['z_mm']:.1f} "
+                          f"mm, moved {f['moved_mm']:.1f} mm and turned {f['turned_deg']:.1f} deg"
+                          for frame, f in registration["frames"].items())
+        print(f"  registration (closed form, before the fit): {moved or 'no frame registered'}; RMS distance "
+              f"{registration['distance_mm_before']:.3f} mm with the file's frames, "
+              f"{registration['distance_mm_after']:.3f} mm registered")
+        for frame, reason in registration["skipped"].items():
+            print(f"  {frame.replace('_', '-')} not registered: {reason}")
+    else:
+        print("  frames not registered (--no-register): the fit starts at the chain file's frames")
+    print(f"  identifiability {out['identifiability']}")
+    if report.measurement == "pose" and report.objective != "position":
+        print(f"  rotation weight: 1 deg of orientation error counts as {out['rotation_weight_mm_per_deg']:.3f} "
+              f"mm (--weight; default {_DEFAULT_WEIGHT:.3f} mm per deg, i.e. 1 m per rad)")
     if report.held_auto:
-        print(f"  held constant (chosen by --held auto): {', '.join(report.held_auto)}")
-    print("  RMS errors: 'thesis' is the thesis's per-component RMS (translation = RMS error length / sqrt 3, "
-          "rotation from ZYX Euler-angle differences); 'distance' is the RMS Euclidean position error and "
-          "'angle' the RMS geodesic rotation angle")
-    print(f"  {'stage':<22} {'thesis mm':>10} {'thesis deg':>10} {'distance mm':>12} {'angle deg':>10}")
+        print(f"  held constant (chosen by --held {report.held}): {', '.join(report.held_auto)}")
+    component = "thesis" if thesis else "component"
+    print(f"  RMS errors: '{component}' is the {'thesis' + chr(39) + 's ' if thesis else ''}per-component RMS "
+          "(translation = RMS error length / sqrt 3, rotation from ZYX Euler-angle differences); 'distance' is "
+          "the RMS Euclidean position error and 'angle' the RMS geodesic rotation angle")
+    print(f"  {'stage':<22} {component + ' mm':>12} {component + ' deg':>13} {'distance mm':>12} {'angle deg':>10}")
     for stage, values in report.rms.items():
         if values is None:
             continue
         cells = ["-" if values[key] is None else f"{values[key]:.3f}" for key, _ in _RMS_COLUMNS]
-        print(f"  {stage.replace('_', ' '):<22} {cells[0]:>10} {cells[1]:>10} {cells[2]:>12} {cells[3]:>10}")
+        print(f"  {stage.replace('_', ' '):<22} {cells[0]:>12} {cells[1]:>13} {cells[2]:>12} {cells[3]:>10}")
     if report.rms["verification"] is None:
         print("  no verification poses (--split 1 and no --verify)")
-    print(result.table().to_string(index=False, float_format=lambda v: f"{v:.3f}"))
+    table = result.table().drop(columns=["at_bound"])
+    table["std"] = _stds(result)
+    print(table.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
     if args.out:
         print(f"calibrated chain written to {args.out}")
 
@@ -200,10 +237,22 @@ def register(subparsers) -> None:
                              "poses, no Euler singularity); thesis: RMS of the six translation and "
                              "Euler-angle errors; position: position residuals only (default and only "
                              "choice for position-only poses)")
-    parser.add_argument("--held", choices=("model", "auto"), default="model",
-                        help="model: hold the parameters the chain file marks held (default; dependent free "
-                             "parameters are an error); auto: hold the minimal set the identifiability "
-                             "analysis at the calibration poses proposes, and say which")
+    parser.add_argument("--held", choices=("auto", "model", "recompute"), default="auto",
+                        help="auto: hold what the chain file holds and add the free parameters the "
+                             "calibration poses cannot identify, and say which (default; never frees a held "
+                             "one); model: hold exactly the file's set (dependent free parameters are an "
+                             "error); recompute: replace the file's set by the minimal set the "
+                             "identifiability analysis at the calibration poses proposes")
+    parser.add_argument("--no-register", dest="register", action="store_false",
+                        help="start the fit at the chain file's world-to-base and tool instead of registering "
+                             "them first (by default both are estimated in closed form from the nominal chain "
+                             "and the measurements, and bounded about that)")
+    parser.add_argument("--weight", type=positive_float, default=_DEFAULT_WEIGHT, metavar="MM_PER_DEG",
+                        help="how many mm of position error one degree of orientation error counts as in the "
+                             "pose and thesis objectives (default %(default).3f, i.e. 1 m per rad; the ratio "
+                             "of the tracker's position and orientation noise, e.g. 2 for 0.2 mm and 0.1 deg, "
+                             "weighs them by their noise)")
+    add_ignore_columns_argument(parser)
     parser.add_argument("--out", metavar="FILE", help="write the calibrated chain YAML here (checked before the fit)")
     parser.add_argument("--json", action="store_true",
                         help='one JSON object with "rms" (initial, calibrated, verification_initial, '

@@ -157,6 +157,12 @@ class Chain:
     markers: dict[str, np.ndarray] = field(default_factory=dict)
     source: str = ""
     joint_limits: dict[str, tuple[float, float]] = field(default_factory=dict)
+    #: constant reference rotations (intrinsic ZYX angles rz, ry, rx; rad) of ``"world_to_base"`` and
+    #: ``"tool"``, applied between a frame's translation and its rotation entries:
+    #: ``Trans(x, y, z) · C · Rot(z, rz) · Rot(y, ry) · Rot(x, rx)``. A calibration sets C to the
+    #: nominal (or registered) frame so that the rotation entries are a small correction about it,
+    #: regular at any nominal pitch (:mod:`linkcal.kinematics.frames`); chain files have none.
+    frame_rotations: dict[str, tuple[float, float, float]] = field(default_factory=dict)
 
     # ------------------------------------------------------------------ helpers
     def with_held(self, names) -> "Chain":
@@ -279,14 +285,14 @@ class Chain:
         correction and motion about the axis for each URDF row
         (:func:`axis_factors`), then the tool.
         """
-        factors = pose6_factors(self.world_to_base)
+        factors = pose6_factors(self.world_to_base, self.frame_rotations.get("world_to_base"))
         for row in self.links:
             if row.is_urdf:
                 factors += pose6_factors(row.origin) + pose6_factors(row.correction)
                 factors += axis_factors(row.axis, row.theta, row.d)
             else:
                 factors += [("rz", row.theta), ("tz", row.d), ("tx", row.a), ("rx", row.alpha), ("ry", row.beta)]
-        return factors + pose6_factors(self.tool)
+        return factors + pose6_factors(self.tool, self.frame_rotations.get("tool"))
 
     def row_transform(self, row: LinkRow, value) -> np.ndarray:
         """The transform of one row, ``(..., 4, 4)``, with ``value`` a :meth:`term_evaluator`."""
@@ -318,18 +324,21 @@ class Chain:
         value = self.term_evaluator(q, p)
         n = q.shape[0]
 
-        def pose6(terms: dict[str, Term]) -> np.ndarray:
-            return np.broadcast_to(
-                pose6_transform(*(np.broadcast_to(value(terms[k]), (n,)) for k in POSE6_KEYS)),
-                (n, 4, 4),
-            )
+        def pose6(terms: dict[str, Term], frame: str) -> np.ndarray:
+            transform = pose6_transform(*(np.broadcast_to(value(terms[k]), (n,)) for k in POSE6_KEYS))
+            if frame in self.frame_rotations:
+                # Trans · C · R = (Trans · R') with R' = C · R: the reference multiplies the rotation block
+                transform = transform.copy()
+                transform[..., :3, :3] = pose6_transform(0.0, 0.0, 0.0, *self.frame_rotations[frame])[:3, :3] \
+                    @ transform[..., :3, :3]
+            return np.broadcast_to(transform, (n, 4, 4))
 
-        current = pose6(self.world_to_base)
+        current = pose6(self.world_to_base, "world_to_base")
         out = [current]
         for row in self.links:
             current = current @ self.row_transform(row, value)
             out.append(current)
-        out.append(current @ pose6(self.tool))
+        out.append(current @ pose6(self.tool, "tool"))
         return np.stack(out, axis=1)
 
     def forward(self, q, p=None) -> np.ndarray:
@@ -358,9 +367,15 @@ class Chain:
         return markers_from_tool2world(self.forward(q, p), np.stack(list(self.markers.values())))
 
 
-def pose6_factors(terms: dict[str, Term]) -> list[tuple[str, Term]]:
-    """Elementary motions of ``Trans(x, y, z) · Rot(z, rz) · Rot(y, ry) · Rot(x, rx)``."""
-    return [("tx", terms["x"]), ("ty", terms["y"]), ("tz", terms["z"]),
+def pose6_factors(terms: dict[str, Term], reference=None) -> list[tuple[str, Term]]:
+    """Elementary motions of ``Trans(x, y, z) · C · Rot(z, rz) · Rot(y, ry) · Rot(x, rx)``.
+
+    ``reference`` are the constant ZYX angles of C (none: C is the identity); constant factors carry
+    no parameter, so a reference at pitch ±90° adds no singular column.
+    """
+    constant = [] if reference is None else [(axis, Term.constant(angle))
+                                             for axis, angle in zip(("rz", "ry", "rx"), reference)]
+    return [("tx", terms["x"]), ("ty", terms["y"]), ("tz", terms["z"]), *constant,
             ("rz", terms["rz"]), ("ry", terms["ry"]), ("rx", terms["rx"])]
 
 

@@ -225,15 +225,22 @@ def _expected(chain: Chain) -> str:
     return f"expected {joints}; optionally x_<m|mm>, y_<m|mm>, z_<m|mm>, then qw, qx, qy, qz; and id"
 
 
-def _layout(header: list[str], chain: Chain, source: str) -> _Layout:
-    """Check a pose table's header against ``chain`` and say where everything is."""
+def _layout(header: list[str], chain: Chain, source: str, ignore=()) -> _Layout:
+    """Check a pose table's header against ``chain`` and say where everything is (``ignore``: columns
+    that are not read, e.g. a tracker export's extra ones; each must be in the header)."""
 
     def error(message, name, column=None):
         return InputError(message, source, line=1, column=column or header.index(name) + 1, where=name)
 
+    for name in ignore:
+        if name not in header:
+            raise InputError(f"column {quote(name)} is to be ignored but the table has no such column; its "
+                             f"columns are {', '.join(header)}", source, line=1, where=name)
     joint_columns, axis_columns = {}, {}
     for position, name in enumerate(header, start=1):
         stem, _, unit = name.rpartition("_")
+        if name in ignore:
+            continue
         if name in QUATERNION_COLUMNS or name == "id":
             continue
         if stem in chain.joints:
@@ -251,7 +258,8 @@ def _layout(header: list[str], chain: Chain, source: str) -> _Layout:
                 raise error(f"{stem} has two columns, {quote(axis_columns[stem])} and {quote(name)}", name, position)
             axis_columns[stem] = name
         else:
-            raise error(f"unknown column {quote(name)}; {_expected(chain)}", name, position)
+            raise error(f"unknown column {quote(name)}; {_expected(chain)} (other columns: --ignore-columns)",
+                        name, position)
     for joint in chain.joints:
         if joint not in joint_columns:
             units = " or ".join(f"{joint}_{u}" for u in JOINT_UNITS[chain.joint_kind(joint)])
@@ -269,16 +277,17 @@ def _layout(header: list[str], chain: Chain, source: str) -> _Layout:
                 raise error(f"mixed position units: {quote(first)} and {quote(axis_columns[axis])}; use one unit "
                             "for x, y and z", axis_columns[axis])
         position = (tuple(axis_columns[a] for a in _AXES), LENGTH_UNITS[unit])
-    given = [name for name in QUATERNION_COLUMNS if name in header]
+    given = [name for name in QUATERNION_COLUMNS if name in header and name not in ignore]
     if given and len(given) < 4:
         missing = next(name for name in QUATERNION_COLUMNS if name not in header)
         raise InputError(f"missing column {quote(missing)}: the orientation needs qw, qx, qy and qz", source,
                          line=1, where=missing)
     if given and position is None:
         raise error("orientation columns need the position columns x, y, z as well", "qw")
+    has_ids = "id" in header and "id" not in ignore
     joints = tuple((joint_columns[j], JOINT_UNITS[chain.joint_kind(j)][joint_columns[j].rpartition("_")[2]],
                     chain.joint_kind(j)) for j in chain.joints)
-    return _Layout(joints, position, bool(given), "id" in header)
+    return _Layout(joints, position, bool(given), has_ids)
 
 
 def _check_ids(columns: Columns) -> tuple[str, ...]:
@@ -293,13 +302,14 @@ def _check_ids(columns: Columns) -> tuple[str, ...]:
     return tuple(ids)
 
 
-def read_poses(path, chain: Chain) -> PoseSet:
+def read_poses(path, chain: Chain, ignore_columns=()) -> PoseSet:
     """Read a pose table for ``chain`` (format: module docstring and ``data/README.md``).
 
     Parameters
     ----------
     path : path of the CSV file (UTF-8, with or without a byte-order mark; LF or CRLF)
     chain : the chain whose joints the table's columns follow
+    ignore_columns : names of columns not to read (a tracker export's extra columns); each must exist
 
     Returns
     -------
@@ -323,7 +333,7 @@ def read_poses(path, chain: Chain) -> PoseSet:
     source = str(path)
     header, body, lines = read_csv_rows(path)
     check_unique_columns(header, source)
-    layout = _layout(header, chain, source)
+    layout = _layout(header, chain, source, tuple(ignore_columns))
     check_row_widths(header, body, lines, source)
     columns = Columns(source, header, columns_by_name(header, body), lines)
 

@@ -1,0 +1,212 @@
+"""Registration: the world-to-base and tool frames in closed form, before the fit.
+
+A tracker measures in its own frame, metres to a few metres from the robot's base and turned any
+way, and sees a marker or rigid body some way from the flange. A local fit started at the chain
+file's frames (often the identity and the URDF tip) cannot get there. :func:`register_frames`
+estimates both frames from the nominal chain and the measurements first; the calibration then
+starts from them (:func:`linkcal.calibration.workflow.calibrate_and_verify`).
+
+With ``L_i`` the nominal pose of the last link frame in the base frame at configuration i:
+
+- full poses ``T_i = B · L_i · X``: the relative motions satisfy ``T_i T_jᵀ = B (L_i L_jᵀ) B⁻¹``, so
+  the rotation vectors of ``R_i R_jᵀ`` are those of ``R_Li R_Ljᵀ`` turned by ``R_B`` (Kabsch/Horn on
+  the rotation axes, :meth:`scipy.spatial.transform.Rotation.align_vectors`; no start needed);
+  ``R_X`` is the chordal mean of ``(R_B R_Li)ᵀ R_i``; the translations are then linear:
+  ``p_i − R_B o_Li = R_B R_Li t_X + t_B``;
+- positions ``p_i = R_B (R_Li t + o_Li) + t_B`` with the tool point t unknown: Kabsch of the points
+  ``L_i t`` onto ``p_i`` for (R_B, t_B), then the linear solve for (t, t_B), alternated from the
+  file's tool point until neither moves.
+
+A frame is registered when all its entries (for a position-only tool its translation) are free
+parameters of the chain; a held or constant frame is kept and the other one is registered against it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from linkcal.kinematics.chain import Chain
+from linkcal.kinematics.frames import FRAMES, ROTATION_KEYS, TRANSLATION_KEYS, frame_parameters
+from linkcal.kinematics.transforms import invert_transform
+
+__all__ = ["Registration", "register_frames", "registrable_frames", "MAX_ITERATIONS", "PAIR_ANGLES"]
+
+#: iterations of the alternating position registration (it stops earlier once nothing moves by 1 nm)
+MAX_ITERATIONS = 200
+#: relative motions used to find the base rotation: their angles must lie in this range (rad), away
+#: from zero (no axis) and from a half turn (the axis' sign is lost)
+PAIR_ANGLES = (0.05, np.pi - 0.2)
+#: at most this many relative motions (pairs of poses) go into the Kabsch step
+MAX_PAIRS = 20000
+
+
+@dataclass
+class Registration:
+    """What :func:`register_frames` found (SI).
+
+    ``references`` maps each registered frame to its position (3,) and :class:`Rotation`;
+    ``moved`` to how far it moved from the chain's nominal frame (m, rad); ``skipped`` a frame to why
+    it was not registered; ``rms_before`` and ``rms_after`` the RMS position distance of the nominal
+    chain to the measurements with the file's and with the registered frames (m).
+    """
+
+    references: dict = field(default_factory=dict)
+    moved: dict = field(default_factory=dict)
+    skipped: dict = field(default_factory=dict)
+    rms_before: float = 0.0
+    rms_after: float = 0.0
+
+    def as_dict(self) -> dict:
+        """Display units: mm, degrees (frames as x, y, z in mm and ZYX yaw, pitch, roll in degrees)."""
+        frames = {}
+        for frame, (position, rotation) in self.references.items():
+            frames[frame] = {"x_mm": float(position[0] * 1e3), "y_mm": float(position[1] * 1e3),
+                             "z_mm": float(position[2] * 1e3),
+                             "quaternion_wxyz": [float(v) for v in np.roll(rotation.as_quat(), 1)],
+                             "moved_mm": float(self.moved[frame][0] * 1e3),
+                             "turned_deg": float(np.degrees(self.moved[frame][1]))}
+        return {"frames": frames, "skipped": dict(self.skipped),
+                "distance_mm_before": float(self.rms_before * 1e3),
+                "distance_mm_after": float(self.rms_after * 1e3)}
+
+
+def registrable_frames(chain: Chain, measurement: str) -> dict[str, str | None]:
+    """Each frame mapped to None when registration may move it, else the reason it may not."""
+    free = chain.parameters.free
+    out = {}
+    for frame in FRAMES:
+        rotation = measurement == "pose" or frame == "world_to_base"
+        keys = TRANSLATION_KEYS + (ROTATION_KEYS if rotation else ())
+        index = frame_parameters(chain, frame, keys)
+        if index is None:
+            out[frame] = "its entries are not all parameters"
+        elif not free[index].all():
+            out[frame] = "the chain holds some of its entries"
+        else:
+            out[frame] = None
+    return out
+
+
+def _kabsch(target: np.ndarray, points: np.ndarray) -> tuple[Rotation, np.ndarray]:
+    """The rigid motion (R, t) with ``target ≈ R points + t`` in least squares (Kabsch)."""
+    target_mean, points_mean = target.mean(axis=0), points.mean(axis=0)
+    rotation, _ = Rotation.align_vectors(target - target_mean, points - points_mean)
+    return rotation, target_mean - rotation.apply(points_mean)
+
+
+def _pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    i, j = np.triu_indices(n, k=1)
+    if len(i) > MAX_PAIRS:  # evenly thinned, deterministic
+        keep = np.linspace(0, len(i) - 1, MAX_PAIRS).astype(int)
+        i, j = i[keep], j[keep]
+    return i, j
+
+
+def _base_rotation_from_motions(measured: Rotation, link: Rotation) -> Rotation:
+    i, j = _pairs(len(measured))
+    world = (measured[i] * measured[j].inv()).as_rotvec()
+    base = (link[i] * link[j].inv()).as_rotvec()
+    angle = np.linalg.norm(base, axis=1)
+    usable = (angle > PAIR_ANGLES[0]) & (angle < PAIR_ANGLES[1])
+    if usable.sum() < 2:
+        raise ValueError("the poses hardly turn the tool: the base rotation cannot be registered")
+    rotation, _ = Rotation.align_vectors(world[usable], base[usable])
+    return rotation
+
+
+def register_frames(chain: Chain, q, measured_tool2world, measurement: str, p=None) -> Registration:
+    """Estimate world-to-base and tool of ``chain`` from measurements, in closed form (module docstring).
+
+    Parameters
+    ----------
+    chain : Chain
+        The chain at its nominal values (or ``p``); its link parameters are taken as they are.
+    q : (N, n_joints) array
+        Configurations, rad (m for prismatic joints).
+    measured_tool2world : (N, 4, 4) array
+        Measured tool poses (m); only the positions for ``measurement="position"``.
+    measurement : {"pose", "position"}
+    p : (P,) array, optional
+        Parameter values (default nominal), SI.
+
+    Returns
+    -------
+    Registration
+        The registered frames as references for :func:`linkcal.kinematics.frames.regular_frames`.
+    """
+    p = chain.parameters.nominal if p is None else np.asarray(p, dtype=float)
+    q = chain.check_joints(q)
+    measured = np.asarray(measured_tool2world, dtype=float)
+    frames = chain.frames(q, p)
+    base0 = frames[0, 0]
+    link = invert_transform(base0) @ frames[:, -2]  # last link frame in the base frame, (N, 4, 4)
+    tool0 = (invert_transform(frames[0, -2]) @ frames[0, -1])
+    link_rotation, link_origin = Rotation.from_matrix(link[:, :3, :3]), link[:, :3, 3]
+    points = measured[:, :3, 3]
+    may = registrable_frames(chain, measurement)
+    skipped = {frame: reason for frame, reason in may.items() if reason is not None}
+    move_base, move_tool = may["world_to_base"] is None, may["tool"] is None
+    base_rotation, base_position = Rotation.from_matrix(base0[:3, :3]), base0[:3, 3].copy()
+    tool_rotation, tool_point = Rotation.from_matrix(tool0[:3, :3]), tool0[:3, 3].copy()
+
+    def solve_translations():
+        """(tool point, base position) by linear least squares, the rotations fixed."""
+        turned = base_rotation * link_rotation  # (N,)
+        rhs = points - base_rotation.apply(link_origin)
+        unknown_tool, unknown_base = move_tool, move_base
+        columns = []
+        if unknown_tool:
+            columns.append(turned.as_matrix())  # (N, 3, 3)
+        if unknown_base:
+            columns.append(np.broadcast_to(np.eye(3), (len(q), 3, 3)))
+        fixed = np.zeros_like(rhs)
+        if not unknown_tool:
+            fixed += turned.apply(tool_point)
+        if not unknown_base:
+            fixed += base_position
+        if not columns:
+            return tool_point, base_position
+        matrix = np.concatenate(columns, axis=2).reshape(-1, 3 * len(columns))
+        solution = np.linalg.lstsq(matrix, (rhs - fixed).ravel(), rcond=None)[0]
+        tool = solution[:3] if unknown_tool else tool_point
+        base = solution[-3:] if unknown_base else base_position
+        return tool, base
+
+    if measurement == "pose":
+        measured_rotation = Rotation.from_matrix(measured[:, :3, :3])
+        if move_base and move_tool:
+            base_rotation = _base_rotation_from_motions(measured_rotation, link_rotation)
+        elif move_base:
+            base_rotation = (measured_rotation * (link_rotation * tool_rotation).inv()).mean()
+        if move_tool:
+            tool_rotation = ((base_rotation * link_rotation).inv() * measured_rotation).mean()
+        tool_point, base_position = solve_translations()
+    else:
+        for _ in range(MAX_ITERATIONS):
+            before = np.concatenate([base_rotation.as_rotvec(), base_position, tool_point])
+            if move_base:
+                base_rotation, base_position = _kabsch(points, link_rotation.apply(tool_point) + link_origin)
+            tool_point, base_position = solve_translations()
+            after = np.concatenate([base_rotation.as_rotvec(), base_position, tool_point])
+            if np.max(np.abs(after - before)) < 1e-9:
+                break
+
+    registration = Registration(skipped=skipped)
+    if move_base:
+        registration.references["world_to_base"] = (base_position, base_rotation)
+    if move_tool:
+        registration.references["tool"] = (tool_point, tool_rotation)
+    nominal = {"world_to_base": base0, "tool": tool0}
+    for frame, (position, rotation) in registration.references.items():
+        start = nominal[frame]
+        registration.moved[frame] = (float(np.linalg.norm(position - start[:3, 3])),
+                                     float((rotation * Rotation.from_matrix(start[:3, :3]).inv()).magnitude()))
+    predicted_before = frames[:, -1, :3, 3]
+    registered_world = base_rotation * link_rotation
+    predicted_after = registered_world.apply(tool_point) + base_rotation.apply(link_origin) + base_position
+    registration.rms_before = float(np.sqrt(np.mean(np.sum((points - predicted_before) ** 2, axis=1))))
+    registration.rms_after = float(np.sqrt(np.mean(np.sum((points - predicted_after) ** 2, axis=1))))
+    return registration
