@@ -71,7 +71,8 @@ def run(capsys, *argv):
 
 def auto_held(capsys, chain_file, table, measurement):
     """The parameters ``--held auto`` holds for these configurations (from a noise-free probe run)."""
-    code, out, _ = run(capsys, "--chain", chain_file, "--poses", table, "--held", "auto", "--split", 1, "--json")
+    code, out, _ = run(capsys, "--chain", chain_file, "--poses", table, "--held", "auto", "--split", 1,
+                       "--no-register", "--json")
     assert code == 0
     return strict_json(out)["held_auto"]
 
@@ -112,7 +113,9 @@ def calibrate_from_truth(capsys, tmp_path, chain_file, rng, n, measurement="pose
     q, tool2world = measure(chain, truth, rng, n)
     table = write_table(tmp_path / "poses.csv", chain, q, tool2world, measurement,
                         ids=[f"r{i}" for i in range(n)])
-    code, out, err = run(capsys, "--chain", chain_file, "--poses", table, "--held", "auto", "--json", *extra)
+    # --no-register: the truth holds its held parameters at nominal, which registration would move
+    code, out, err = run(capsys, "--chain", chain_file, "--poses", table, "--held", "auto", "--no-register",
+                         "--json", *extra)
     assert code == 0, err
     return chain, truth, held, strict_json(out), err
 
@@ -159,7 +162,7 @@ def test_prismatic_joint_with_a_separate_verification_table(capsys, tmp_path, rn
     verification = write_table(tmp_path / "verification.csv", chain, *measure(chain, truth, rng, 25),
                                ids=[f"v{i}" for i in range(25)])
     code, out, err = run(capsys, "--chain", chain_file, "--poses", calibration, "--verify", verification,
-                         "--held", "auto", "--json")
+                         "--held", "auto", "--no-register", "--json")
     assert code == 0, err
     report = strict_json(out)
     assert report["n_calibration"] == 60 and report["n_verification"] == 25  # --verify: no split
@@ -182,7 +185,7 @@ def test_unidentifiable_set_without_held_auto_lists_the_groups(capsys, tmp_path,
     chain_file = TEXTBOOK / "puma560.yaml"
     chain = load_chain(chain_file)
     table = write_table(tmp_path / "poses.csv", chain, *measure(chain, chain.parameters.nominal, rng, 40))
-    code, out, err = run(capsys, "--chain", chain_file, "--poses", table)
+    code, out, err = run(capsys, "--chain", chain_file, "--poses", table, "--held", "model")
     assert code == 2 and out == ""
     assert err.count("\n") == 1 and "{wz, d1}" in err and "--held auto" in err and "Traceback" not in err
 
@@ -286,7 +289,7 @@ def test_pose_tables_are_filtered_only_when_asked(capsys, tmp_path, two_joint, r
     code, out, _ = run(capsys, "--chain", two_joint, "--poses", table, "--held", "auto", "--split", 1, "--json")
     assert code == 0 and strict_json(out)["n_calibration"] == 40 and strict_json(out)["filtered"] is False
     code, out, _ = run(capsys, "--chain", two_joint, "--poses", table, "--held", "auto", "--split", 1, "--json",
-                       "--filter")
+                       "--filter", "--no-register")  # the rule against the file's frames, computed below
     report = strict_json(out)
     # thesis 5.2.2's rule computed here on its own: a screen at median + 100 scaled MADs (spread at least
     # 0.1 mm / 0.1 mrad) against absurd rows, then translation and rotation errors above 2.5 x the mean go
@@ -302,7 +305,8 @@ def test_pose_tables_are_filtered_only_when_asked(capsys, tmp_path, two_joint, r
     plausible = (translation <= screen(translation, 1e-4)) & (rotation <= screen(rotation, 1e-4))
     kept = plausible & (translation <= 2.5 * translation[plausible].mean())
     kept &= rotation <= 2.5 * rotation[plausible].mean()
-    assert code == 0 and report["filtering"] == {"before_filter": 40, "after_filter": int(kept.sum())}
+    assert code == 0 and report["filtering"]["before_filter"] == 40
+    assert report["filtering"]["after_filter"] == int(kept.sum())
     assert not {"r3", "r17", "r30"} & set(report["calibration_ids"])
 
 

@@ -282,7 +282,8 @@ def test_auto_held_calibration_recovers_the_truth_within_its_standard_deviations
     truth = free_truth(puma, probe.held_auto, rng)
     calibration = measured_pose_set(puma, rng, 60, truth, measurement)
     verification = measured_pose_set(puma, rng, 30, truth, measurement)
-    report = calibrate_and_verify(puma, calibration, verification, held="auto")
+    # register=False: the truth holds the held parameters at nominal, where registration would move them
+    report = calibrate_and_verify(puma, calibration, verification, held="auto", register=False)
     assert report.held_auto == probe.held_auto and report.held_constant == report.held_auto
     free = report.result.free
     z = (report.result.values[free] - truth[free]) / report.result.std[free]

@@ -42,7 +42,7 @@ from linkcal.identification.identifiability import DEFAULT_RTOL, dependent_group
 from linkcal.calibration.registration import Registration, register_frames
 from linkcal.kinematics.chain import Chain
 from linkcal.kinematics.frames import (ROTATION_KEYS, TRANSLATION_KEYS, frame_parameters, human_values,
-                                       regular_frames, regular_values)
+                                       partly_held, regular_frames, regular_values)
 from linkcal.kinematics.units import ANGLE, DISPLAY_UNIT, LENGTH, to_display
 from linkcal.measurement.filtering import CUTOFF_FACTOR, error_cutoffs
 
@@ -336,7 +336,7 @@ def _held_for_identifiability(chain: Chain, matrix: np.ndarray, held: str):
     return chain, []
 
 
-def registered_chain(chain: Chain, poses: "PoseSet | None" = None, register: bool = True):
+def registered_chain(chain: Chain, poses: "PoseSet | None" = None, register: bool = True, euler=()):
     """The chain a calibration fits: frames regular about the registered (or nominal) frames.
 
     Parameters
@@ -347,6 +347,8 @@ def registered_chain(chain: Chain, poses: "PoseSet | None" = None, register: boo
         Measured poses; without them (or with ``register`` False) the frames stay nominal.
     register : bool
         Register the frames first (:func:`linkcal.calibration.registration.register_frames`).
+    euler : collection of str
+        Frames to keep in the file's angles (see :func:`linkcal.kinematics.frames.regular_frames`).
 
     Returns
     -------
@@ -357,9 +359,9 @@ def registered_chain(chain: Chain, poses: "PoseSet | None" = None, register: boo
     """
     measured = poses is not None and poses.measurement in _ROWS and poses.tool2world is not None
     if not (register and measured):
-        return regular_frames(chain), None
+        return regular_frames(chain, euler=euler), None
     registration = register_frames(chain, poses.q, poses.tool2world, poses.measurement)
-    regular = regular_frames(chain, references=registration.references)
+    regular = regular_frames(chain, references=registration.references, euler=euler)
     bound = regular.parameters.bound.copy()
     for frame in registration.references:
         for keys in (TRANSLATION_KEYS, ROTATION_KEYS):
@@ -449,6 +451,12 @@ def calibrate_and_verify(chain: Chain, calibration: "PoseSet", verification: "Po
     regular, registration = registered_chain(chain, calibration, register)
     matrix = identification_matrix(regular, calibration.q, measurement)
     fitted, held_auto = _held_for_identifiability(regular, matrix, held)
+    if partly_held(fitted):
+        # holding some of a frame's correction angles would not hold the file's angles of the same name:
+        # such a frame is fitted in the file's angles (singular only at pitch ±90 deg)
+        regular, registration = registered_chain(chain, calibration, register, euler=partly_held(fitted))
+        matrix = identification_matrix(regular, calibration.q, measurement)
+        fitted, held_auto = _held_for_identifiability(regular, matrix, held)
     if held != "model":
         check_bounds(fitted)
         _check_residual_count(fitted, calibration)

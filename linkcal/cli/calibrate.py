@@ -22,6 +22,8 @@ __all__ = ["register", "check_writable"]
 
 #: default share of the poses that calibrate when nothing else verifies (thesis 5.2.2)
 DEFAULT_SPLIT = 0.7
+#: at most this many rounds of registering the frames on the kept poses and filtering again
+_FILTER_ROUNDS = 5
 #: the default --weight: 1 m per rad in mm per degree
 _DEFAULT_WEIGHT = 1e3 * np.pi / 180
 _RMS_COLUMNS = (("translation_mm", "mm"), ("rotation_deg", "deg"), ("distance_mm", "mm"), ("angle_deg", "deg"))
@@ -60,17 +62,23 @@ def _resolve_split(args) -> float:
 
 
 def _filter(poses, chain, register: bool):
-    """The error cutoffs against the registered model (against the file's frames every pose of a tracker
-    far from the base is equally wrong and none stands out)."""
+    """The error cutoffs against the registered model: against the file's frames every pose of a tracker
+    far from the base is equally wrong and none stands out. The frames are registered again on the poses
+    kept until the kept set no longer changes (an outlier pulls the first registration)."""
     from linkcal.calibration.workflow import error_cutoff_filter, registered_chain
 
-    model, registration = registered_chain(chain, poses, register)
-    kept = error_cutoff_filter(poses, model)
-    return poses.subset(np.flatnonzero(kept)), {"before_filter": len(poses), "after_filter": int(kept.sum()),
-                                                "against": "registered frames" if registration else "the "
-                                                "chain file's frames",
-                                                "removed_ids": None if poses.ids is None else
-                                                [i for i, k in zip(poses.ids, kept) if not k]}
+    kept = np.ones(len(poses), dtype=bool)
+    registration = None
+    for _ in range(_FILTER_ROUNDS):
+        model, registration = registered_chain(chain, poses.subset(np.flatnonzero(kept)), register)
+        again = error_cutoff_filter(poses, model)
+        if np.array_equal(again, kept) or not again.any():
+            break
+        kept = again
+    return poses.subset(np.flatnonzero(kept)), {
+        "before_filter": len(poses), "after_filter": int(kept.sum()),
+        "against": "registered frames" if registration else "the chain file's frames",
+        "removed_ids": None if poses.ids is None else [i for i, k in zip(poses.ids, kept) if not k]}
 
 
 def _read_inputs(args, chain):

@@ -25,7 +25,8 @@ from scipy.spatial.transform import Rotation
 from linkcal.kinematics.chain import Chain
 
 __all__ = ["FRAMES", "ROTATION_KEYS", "TRANSLATION_KEYS", "frame_terms", "frame_parameters",
-           "rotation_from_angles", "angles_from_rotation", "regular_frames", "regular_values", "human_values"]
+           "rotation_from_angles", "angles_from_rotation", "regular_frames", "regular_values", "human_values",
+           "partly_held"]
 
 #: the two frames of a chain
 FRAMES = ("world_to_base", "tool")
@@ -71,7 +72,18 @@ def _regular(chain: Chain, frame: str) -> list[int] | None:
     return index if held.all() or not held.any() else None
 
 
-def regular_frames(chain: Chain, values=None, references=None) -> Chain:
+def partly_held(chain: Chain) -> list[str]:
+    """The frames of a chain from :func:`regular_frames` whose rotation entries are now partly held."""
+    out = []
+    for frame in chain.frame_rotations:
+        index = frame_parameters(chain, frame)
+        held = chain.parameters.held[index]
+        if held.any() and not held.all():
+            out.append(frame)
+    return out
+
+
+def regular_frames(chain: Chain, values=None, references=None, euler=()) -> Chain:
     """``chain`` with each regular-able frame's rotation a correction about a reference (module docstring).
 
     Parameters
@@ -84,6 +96,9 @@ def regular_frames(chain: Chain, values=None, references=None) -> Chain:
     references : dict, optional
         ``{frame: (position (3,), Rotation)}``: a frame's new nominal (e.g. registered) translation
         and rotation, replacing the one of ``values``.
+    euler : collection of str
+        Frames to leave in the file's angles (their reference rotation, if any, becomes the angles'
+        values): a frame of which a calibration holds only some rotation entries.
 
     Returns
     -------
@@ -100,7 +115,9 @@ def regular_frames(chain: Chain, values=None, references=None) -> Chain:
         if frame in references and translation is not None:
             values[translation] = references[frame][0]
         index = _regular(chain, frame)
-        if index is None:
+        if index is None or frame in euler:
+            if index is not None and frame in references:
+                values[index] = angles_from_rotation(references[frame][1])
             continue
         current = rotation_from_angles(frame_rotations.get(frame, (0.0, 0.0, 0.0))) * rotation_from_angles(
             values[index])
