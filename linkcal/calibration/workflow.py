@@ -32,7 +32,7 @@ import numpy as np
 import pandas as pd
 
 from linkcal.calibration.fit import (DEFAULT_ROTATION_WEIGHT, CalibrationResult, RankDeficientError, calibrate,
-                                     chain_with_values, check_bounds)
+                                     chain_with_values, check_bounds, pose_residuals)
 from linkcal.calibration.pose_errors import (pose_error_components, pose_error_distance_angle_rms,
                                               pose_error_rms, position_distance, rotation_error)
 from linkcal.errors import InputError
@@ -382,7 +382,7 @@ def _frames_text(registration: Registration) -> str:
 def calibrate_and_verify(chain: Chain, calibration: "PoseSet", verification: "PoseSet | None" = None, *,
                          objective: str | None = None, held: str = "model", start=None,
                          max_evaluations: int = 200, variance: str = "grouped", register: bool = True,
-                         rotation_weight: float = DEFAULT_ROTATION_WEIGHT) -> CalibrationReport:
+                         rotation_weight: "float | str" = "auto") -> CalibrationReport:
     """Register the frames, calibrate ``chain`` on ``calibration`` and verify on ``verification`` (thesis 7.2).
 
     Parameters
@@ -413,9 +413,12 @@ def calibrate_and_verify(chain: Chain, calibration: "PoseSet", verification: "Po
     register : bool
         Estimate world-to-base and tool in closed form first and start the fit there, their bounds
         at least :data:`FRAME_BOUNDS` about the registered frames (default); False starts at the file's.
-    rotation_weight : float
-        Metres that one radian of orientation error counts as in the "pose" and "thesis" objectives
-        (default 1 m per rad, 17.45 mm per degree).
+    rotation_weight : float or "auto"
+        Metres that one radian of orientation error counts as in the "pose" and "thesis" objectives.
+        "auto" (default) weighs each kind by its noise: a first fit at 1 m per rad
+        (:data:`~linkcal.calibration.fit.DEFAULT_ROTATION_WEIGHT`), then the fit again from there with
+        the ratio of its RMS translation to its RMS rotation residual (m per rad), the weight of
+        maximum likelihood for independent noise of two sizes.
 
     Returns
     -------
@@ -441,8 +444,9 @@ def calibrate_and_verify(chain: Chain, calibration: "PoseSet", verification: "Po
     if measurement == "position" and objective != "position":
         raise InputError(f"the calibration poses measure positions only; the {objective!r} objective needs "
                          "orientations: use the 'position' objective", calibration.source)
-    if not (np.isfinite(rotation_weight) and rotation_weight > 0):
-        raise InputError(f"the rotation weight must be a positive number, got {rotation_weight:g}",
+    if rotation_weight != "auto" and not (isinstance(rotation_weight, (int, float))
+                                          and np.isfinite(rotation_weight) and rotation_weight > 0):
+        raise InputError(f"the rotation weight must be a positive number or 'auto', got {rotation_weight!r}",
                          calibration.source)
     if held == "model":
         # before any Jacobian: a bad chain file or too few poses is the first thing to hear about
@@ -466,8 +470,18 @@ def calibrate_and_verify(chain: Chain, calibration: "PoseSet", verification: "Po
     condition = float(singular[0] / singular[-1]) if singular[-1] > 0 else float("inf")
 
     regular_start = None if start is None else regular_values(fitted, start, chain)
+    weight = DEFAULT_ROTATION_WEIGHT if rotation_weight == "auto" else float(rotation_weight)
     fit = calibrate(fitted, calibration.q, calibration.tool2world, objective=objective, start=regular_start,
-                    max_evaluations=max_evaluations, variance=variance, rotation_weight=rotation_weight)
+                    max_evaluations=max_evaluations, variance=variance, rotation_weight=weight)
+    if rotation_weight == "auto" and objective != "position":
+        errors = pose_residuals(fitted, calibration.q, calibration.tool2world, fit.values, objective)
+        spread = np.sqrt(np.mean(errors**2, axis=0))
+        if spread[3:].mean() > 0 and spread[:3].mean() > 0:
+            weight = float(spread[:3].mean() / spread[3:].mean())
+            fit = calibrate(fitted, calibration.q, calibration.tool2world, objective=objective,
+                            start=np.clip(fit.values, fitted.parameters.lower, fitted.parameters.upper),
+                            max_evaluations=max_evaluations, variance=variance, rotation_weight=weight)
+            fit = replace(fit, start=regular_start if regular_start is not None else fitted.parameters.nominal.copy())
     # back to the file's angles: same forward kinematics, the bounds and held set the fit used
     human = replace(fitted, frame_rotations=dict(chain.frame_rotations),
                     parameters=replace(fitted.parameters, nominal=chain.parameters.nominal.copy()))
@@ -516,7 +530,9 @@ def calibrate_and_verify(chain: Chain, calibration: "PoseSet", verification: "Po
              "identifiability": (f"judged at the {'registered' if registration is not None else 'nominal'} "
                                  f"frames with the {len(calibration)} calibration configurations "
                                  f"({measurement} rows)"),
-             "rotation_weight_mm_per_deg": json_scalar(float(rotation_weight * 1e3 * np.pi / 180))}
+             "rotation_weight_mm_per_deg": (None if objective == "position" else
+                                            json_scalar(float(weight * 1e3 * np.pi / 180))),
+             "rotation_weight": "auto" if rotation_weight == "auto" else "given"}
     return CalibrationReport(
         result=result, chain=human, measurement=measurement, objective=objective, held=held,
         held_auto=list(held_auto), rms=rms, at_bound=at_bound, poorly_identified=poorly, warnings=warnings,

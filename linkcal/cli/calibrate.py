@@ -126,7 +126,8 @@ def _command_calibrate(args) -> int:
     try:
         report = calibrate_and_verify(chain, calibration, verification, objective=args.objective,
                                       held=args.held, register=args.register,
-                                      rotation_weight=args.weight * 180 / np.pi / 1e3)
+                                      rotation_weight=args.weight if args.weight == "auto"
+                                      else args.weight * 180 / np.pi / 1e3)
     except UnidentifiableError as exc:
         groups = "; ".join("{" + ", ".join(g) + "}" for g in exc.groups)
         raise InputError(f"the calibration poses cannot identify every free parameter; dependent groups: "
@@ -159,6 +160,11 @@ def _command_calibrate(args) -> int:
     return 0
 
 
+def _weight(text: str):
+    """``--weight``: "auto" or a positive number of mm per degree."""
+    return "auto" if text.strip() == "auto" else positive_float(text)
+
+
 def _stds(result) -> list[str]:
     """Each free parameter's standard deviation, or "at bound" (a bound hides the parameter's spread)."""
     table = result.table()
@@ -185,8 +191,10 @@ def _print_text(report, out, args) -> None:
         print("  frames not registered (--no-register): the fit starts at the chain file's frames")
     print(f"  identifiability {out['identifiability']}")
     if report.measurement == "pose" and report.objective != "position":
+        how = ("--weight auto, the default: the ratio of a first fit's position and orientation residuals"
+               if out["rotation_weight"] == "auto" else "--weight")
         print(f"  rotation weight: 1 deg of orientation error counts as {out['rotation_weight_mm_per_deg']:.3f} "
-              f"mm (--weight; default {_DEFAULT_WEIGHT:.3f} mm per deg, i.e. 1 m per rad)")
+              f"mm ({how})")
     if report.held_auto:
         print(f"  held constant (chosen by --held {report.held}): {', '.join(report.held_auto)}")
     component = "thesis" if thesis else "component"
@@ -255,11 +263,12 @@ def register(subparsers) -> None:
                         help="start the fit at the chain file's world-to-base and tool instead of registering "
                              "them first (by default both are estimated in closed form from the nominal chain "
                              "and the measurements, and bounded about that)")
-    parser.add_argument("--weight", type=positive_float, default=_DEFAULT_WEIGHT, metavar="MM_PER_DEG",
+    parser.add_argument("--weight", type=_weight, default="auto", metavar="MM_PER_DEG",
                         help="how many mm of position error one degree of orientation error counts as in the "
-                             "pose and thesis objectives (default %(default).3f, i.e. 1 m per rad; the ratio "
-                             "of the tracker's position and orientation noise, e.g. 2 for 0.2 mm and 0.1 deg, "
-                             "weighs them by their noise)")
+                             "pose and thesis objectives, e.g. 2 for a tracker with 0.2 mm and 0.1 deg noise; "
+                             f"default auto: a first fit at {_DEFAULT_WEIGHT:.2f} mm per deg (1 m per rad), "
+                             "then again with the ratio of its RMS position to its RMS orientation residual "
+                             "(each kind weighed by its noise); the output says the weight used")
     add_ignore_columns_argument(parser)
     parser.add_argument("--out", metavar="FILE", help="write the calibrated chain YAML here (checked before the fit)")
     parser.add_argument("--json", action="store_true",

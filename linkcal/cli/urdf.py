@@ -31,6 +31,7 @@ def _command_import(args) -> int:
     from linkcal.cli.calibrate import check_writable
     from linkcal.identification.identifiability import identifiability_report
     from linkcal.kinematics.chainwriter import write_chain
+    from linkcal.kinematics.frames import frame_parameter_names
     from linkcal.kinematics.urdf import chain_from_urdf
 
     out = check_writable(args.out)
@@ -41,7 +42,9 @@ def _command_import(args) -> int:
         world[3:] = np.radians(world[3:])
     chain = chain_from_urdf(args.urdf, args.base, args.tip, parameters=args.parameters, world_to_base=world,
                             length_bound=args.length_bound_mm * 1e-3, angle_bound=np.radians(args.angle_bound_deg))
-    report = identifiability_report(chain, n_poses=args.poses, seed=args.seed)
+    # frames first (calibrate registers them), then the joint offsets: the proposal holds link corrections
+    report = identifiability_report(chain, n_poses=args.poses, seed=args.seed,
+                                    prefer_free=frame_parameter_names(chain) + chain.joint_offset_parameters())
     held = report.held_constant if args.hold == "proposed" else []
     chain = chain.with_held(held)
     header = (f"imported by linkcal import-urdf from {Path(args.urdf).name}: {args.base} to {args.tip}, "

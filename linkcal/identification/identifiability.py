@@ -242,10 +242,14 @@ def removal_test(matrix, names, rtol: float = DEFAULT_RTOL) -> dict[str, bool]:
     return {name: numerical_rank(np.delete(matrix, j, axis=1), rtol) == full for j, name in enumerate(names)}
 
 
-def propose_held(matrix, names, rtol: float = DEFAULT_RTOL, threshold: float = GROUP_THRESHOLD) -> list[str]:
+def propose_held(matrix, names, rtol: float = DEFAULT_RTOL, threshold: float = GROUP_THRESHOLD,
+                 prefer_free=()) -> list[str]:
     """A minimal set of parameters to hold constant, leaving full column rank.
 
-    Columns are kept greedily while they add rank: first the parameters in
+    Columns are kept greedily while they add rank: first ``prefer_free`` in the order given (e.g. an
+    imported URDF's frames, which registration moves, then its joint offsets, the error a hand-zeroed
+    robot has most: held, an offset would have to be absorbed by translations of the lever arm times
+    the offset, centimetres for degrees), then the parameters in
     no dependent group, then the group members from the last in the model to
     the first; the rest are held. So each group holds the parameters that
     come first in the model, which reproduces the thesis's choices (Y, Ry,
@@ -257,7 +261,9 @@ def propose_held(matrix, names, rtol: float = DEFAULT_RTOL, threshold: float = G
     matrix = matrix / norms
     members = {n for group in dependent_groups(matrix, names, rtol, threshold) for n in group}
     reverse = list(reversed(range(matrix.shape[1])))
-    order = [j for j in reverse if names[j] not in members] + [j for j in reverse if names[j] in members]
+    preferred = [names.index(n) for n in dict.fromkeys(prefer_free) if n in names]  # in the order given
+    order = preferred + [j for j in reverse if names[j] not in members and j not in preferred] + \
+        [j for j in reverse if names[j] in members and j not in preferred]
     kept: list[int] = []
     for j in order:
         if numerical_rank(matrix[:, kept + [j]], rtol) == len(kept) + 1:
@@ -311,7 +317,8 @@ class IdentifiabilityReport:
 def identifiability_report(chain: Chain, method: str = "exact", n_poses: int = 120, seed: int = 0,
                            rng: np.random.Generator | None = None, q=None, length_scale: float = 1.0,
                            rtol: float | None | str = "auto", step: float | None = None, p=None,
-                           measurement: str = "pose", scheme: str = DEFAULT_SCHEME) -> IdentifiabilityReport:
+                           measurement: str = "pose", scheme: str = DEFAULT_SCHEME,
+                           prefer_free=()) -> IdentifiabilityReport:
     """Identifiability of every parameter of ``chain`` from pose or position measurements (thesis 4.2).
 
     Checks whether the model file's held-constant set leaves a full-rank, minimal set.
@@ -343,6 +350,8 @@ def identifiability_report(chain: Chain, method: str = "exact", n_poses: int = 1
         ``"position"``: position-only data, three rows per pose (``measurement_blocks``).
     scheme : {"central", "forward"}
         Difference scheme of the ``numeric`` method; ``"forward"`` is the thesis's method 3.
+    prefer_free : collection of str
+        Parameters the proposed held set keeps free where it can (:func:`propose_held`).
 
     Returns
     -------
@@ -381,7 +390,7 @@ def identifiability_report(chain: Chain, method: str = "exact", n_poses: int = 1
         singular_values=np.linalg.svd(matrix, compute_uv=False).tolist(),
         dependent_groups=dependent_groups(matrix, names, group_rtol),
         relations=dependent_relations(matrix, names, group_rtol),
-        held_constant=propose_held(matrix, names, group_rtol),
+        held_constant=propose_held(matrix, names, group_rtol, prefer_free=prefer_free),
         removal_test_dependent=[n for n, dependent in removal.items() if dependent],
         model_held=held_by_model,
         model_held_full_rank=bool(free_rank == int(free.sum())),

@@ -193,6 +193,26 @@ class Chain:
         row = self.links[self.crank_row(closure)]
         return row.d if row.d.kind == "joint" and row.d.name == closure.crank_joint else row.theta
 
+    def joint_offset_parameters(self) -> list[str]:
+        """The parameters that are a joint's offset: a DH row's θ (or d) offset, or a URDF row's correction
+        about its own coordinate axis (roll for x, pitch for y, yaw for z); prismatic joints the d offset."""
+        names = []
+        for row in self.links:
+            variable = row.variable()
+            if variable is None or variable[1].kind != "joint":
+                continue
+            key, term = variable
+            if term.offset is not None and term.offset.kind == "parameter":
+                names.append(term.offset.name)
+            elif row.is_urdf and key == "theta" and row.correction is not None:
+                axis = np.asarray(row.axis)
+                coordinate = np.flatnonzero(axis)
+                if len(coordinate) == 1:
+                    correction = row.correction[("rx", "ry", "rz")[coordinate[0]]]
+                    if correction.kind == "parameter":
+                        names.append(correction.name)
+        return names
+
     def check_joints(self, q) -> np.ndarray:
         """``q`` as a float ``(N, n_joints)`` array; raises ValueError on a bad shape."""
         q = np.asarray(q, dtype=float)

@@ -24,7 +24,7 @@ from scipy.spatial.transform import Rotation
 
 from linkcal.kinematics.chain import Chain
 
-__all__ = ["FRAMES", "ROTATION_KEYS", "TRANSLATION_KEYS", "frame_terms", "frame_parameters",
+__all__ = ["frame_parameter_names", "FRAMES", "ROTATION_KEYS", "TRANSLATION_KEYS", "frame_terms", "frame_parameters",
            "rotation_from_angles", "angles_from_rotation", "regular_frames", "regular_values", "human_values",
            "partly_held"]
 
@@ -50,6 +50,14 @@ def frame_parameters(chain: Chain, frame: str, keys=ROTATION_KEYS) -> list[int] 
     if len(set(names)) != len(names):
         return None
     return [chain.parameters.index(n) for n in names]
+
+
+def frame_parameter_names(chain: Chain) -> list[str]:
+    """The parameters of the world-to-base and tool transforms, in that order."""
+    names = []
+    for frame in FRAMES:
+        names += [t.name for t in frame_terms(chain, frame).values() if t.kind == "parameter"]
+    return list(dict.fromkeys(names))
 
 
 def rotation_from_angles(angles) -> Rotation:
