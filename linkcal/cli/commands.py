@@ -41,7 +41,10 @@ def _parse_joints(text: str, chain, degrees: bool) -> np.ndarray:
         except argparse.ArgumentTypeError as exc:
             raise InputError(str(exc), "--joints", column=column, where=chain.joints[column - 1]) from None
     q = np.array(values)
-    return np.radians(q) if degrees else q
+    if degrees:  # revolute joints only: a prismatic joint's value is a length (m) with or without --degrees
+        revolute = np.array([chain.joint_kind(j) == "revolute" for j in chain.joints])
+        q = np.where(revolute, np.radians(q), q)
+    return q
 
 
 def _command_pose(args) -> int:
@@ -55,6 +58,7 @@ def _command_pose(args) -> int:
             "model": chain.name,
             "joints": dict(zip(chain.joints, q.tolist())),
             "joint_unit": "rad",
+            "joint_units": {j: "rad" if chain.joint_kind(j) == "revolute" else "m" for j in chain.joints},
             "matrix": tool2world.tolist(),
             "matrix_unit": "m",
             "position_mm": position_mm.tolist(),
@@ -62,7 +66,8 @@ def _command_pose(args) -> int:
             "euler_convention": "R = Rot(z, rz) Rot(y, ry) Rot(x, rx); values are [rz, ry, rx]",
         }, allow_nan=False))
         return 0
-    joints = ", ".join(f"{j} = {np.degrees(v):.4f} deg" for j, v in zip(chain.joints, q))
+    joints = ", ".join(f"{j} = {np.degrees(v):.4f} deg" if chain.joint_kind(j) == "revolute" else
+                       f"{j} = {v * 1e3:.3f} mm" for j, v in zip(chain.joints, q))
     print(f"{chain.name}: end-effector pose in the world (tracker) frame")
     print(f"joints:   {joints}")
     print("position: " + ", ".join(f"{axis} = {v:.3f} mm" for axis, v in zip("xyz", position_mm)))
@@ -90,17 +95,24 @@ def _command_rank(args) -> int:
     check_limit(report_memory_bytes(chain, n_poses, args.method, measurement) / 1e6, args.memory_limit_mb,
                 f"the report on {n_poses} poses", "MB", "--samples" if poses is None else "--poses",
                 "--memory-limit-mb")
+    judged = "the chain file's frames"
+    if poses is not None and poses.measurement in ("pose", "position") and args.method in ("exact", "numeric"):
+        from linkcal.calibration.workflow import registered_chain
+
+        # where the robot is: the frames registered on the measured poses, as calibrate judges them
+        chain, registration = registered_chain(chain, poses)
+        judged = "the frames registered on the measured poses"
     report = identifiability_report(chain, method=args.method, n_poses=args.samples, seed=args.seed,
                                     q=None if poses is None else poses.q, length_scale=args.length_scale,
                                     rtol="auto" if args.rtol is None else args.rtol, step=args.step,
                                     measurement=measurement)
     if args.json:
-        print(json.dumps(report.as_dict() | {"poses": args.poses}, allow_nan=False))
+        print(json.dumps(report.as_dict() | {"poses": args.poses, "judged_at": judged}, allow_nan=False))
         return 0
     origin = (f"{report.n_poses} random poses (seed {args.seed})" if poses is None
               else f"{report.n_poses} configurations of {args.poses}")
     rows = "position rows only" if measurement == "position" else "full-pose rows"
-    print(f"{chain.name}: identifiability from {origin}, {rows}, method {report.method}")
+    print(f"{chain.name}: identifiability from {origin}, {rows}, method {report.method}, at {judged}")
     settings = f", step {report.step:.3g} ({report.scheme} difference)" if report.step is not None else ""
     print(f"parameters {report.n_parameters}, rank of J {report.rank_J} (tolerance {report.rtol:.3g} × σmax"
           f"{settings}), rank of JᵀJ {report.rank_JtJ} (numpy default tolerance)")
@@ -150,8 +162,10 @@ def build_parser() -> argparse.ArgumentParser:
     add_chain_arguments(pose)
     pose.add_argument("--joints", required=True, metavar="Q1,Q2,...",
                       help="comma-separated joint values in the chain's joint order "
-                           "(thesis models: J1,J2,J4,J5), radians unless --degrees")
-    pose.add_argument("--degrees", action="store_true", help="--joints are in degrees")
+                           "(thesis models: J1,J2,J4,J5): radians (degrees with --degrees) for revolute "
+                           "joints, metres for prismatic ones")
+    pose.add_argument("--degrees", action="store_true",
+                      help="the revolute joints of --joints are in degrees (prismatic joints stay in metres)")
     pose.add_argument("--json", action="store_true",
                       help='print one JSON object with "matrix" (4x4, m), "position_mm", "euler_zyx_deg"')
     pose.set_defaults(handler=_command_pose)

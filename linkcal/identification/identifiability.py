@@ -17,6 +17,7 @@ import numpy as np
 from linkcal.errors import InputError
 from linkcal.identification import jacobians
 from linkcal.kinematics.chain import Chain
+from linkcal.kinematics.frames import regular_frames
 
 __all__ = ["DEFAULT_RTOL", "DEFAULT_STEP", "DEFAULT_SCHEME", "MEASUREMENT_ROWS", "GROUP_THRESHOLD",
            "finite_difference_rtol", "measurement_blocks", "report_memory_bytes", "numerical_rank", "null_space",
@@ -373,6 +374,8 @@ def identifiability_report(chain: Chain, method: str = "exact", n_poses: int = 1
         rtol = finite_difference_rtol(step, scheme) if numeric else DEFAULT_RTOL
     elif rtol is not None and not (np.isfinite(rtol) and 0 < rtol < 1):
         raise InputError(f"the relative tolerance must lie strictly between 0 and 1, got {rtol!r}")
+    if method in ("exact", "numeric"):  # frames as a correction about their nominal: regular at any pitch
+        chain, p = regular_frames(chain, values=p), None
     blocks = measurement_blocks(chain, q, p, method, measurement, step, scheme)
     # position blocks are the first three (translation) rows, so the method's rows still apply
     matrix = jacobians.stack(jacobians.scale_lengths(blocks, chain, length_scale, method))
