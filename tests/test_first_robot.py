@@ -14,6 +14,7 @@ misses it by factors of ten (at ae5fbdd: 190 mm and 27 parameters on their bound
 """
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -135,3 +136,197 @@ def test_without_registration_the_far_tracker_is_out_of_reach(capsys, tmp_path, 
     code, out, err = cli(capsys, "calibrate", "--chain", imported["ur5"], "--poses", table, "--no-register")
     line = next(line for line in out.splitlines() if line.split() and line.split()[0] == stuck[0]["name"])
     assert line.rstrip().endswith("at bound")
+
+
+# ------------------------------------------------------------------ registration (issue 21, point 1)
+def far_frames(chain, rng, measurement):
+    """Truth values of an imported chain with its frames replaced: tracker 1.5-3 m away, turned any way."""
+    from scipy.spatial.transform import Rotation
+
+    p = chain.parameters
+    values = p.nominal.copy()
+    direction = rng.normal(size=3)
+    frames = {"world": (direction / np.linalg.norm(direction) * rng.uniform(1.5, 3.0), Rotation.random(random_state=rng)),
+              "tool": (rng.uniform(-0.15, 0.15, 3), Rotation.random(random_state=rng))}
+    for prefix, (position, rotation) in frames.items():
+        for axis, v in zip("xyz", position):
+            values[p.index(f"{prefix}_{axis}")] = v
+        for key, v in zip(("yaw", "pitch", "roll"), rotation.as_euler("ZYX")):
+            values[p.index(f"{prefix}_{key}")] = v
+    return values, frames
+
+
+@pytest.mark.parametrize("measurement", ["pose", "position"])
+def test_registration_finds_far_rotated_frames_in_closed_form(imported, measurement):
+    from scipy.spatial.transform import Rotation
+
+    from linkcal.calibration.registration import register_frames
+
+    chain = load_chain(imported["panda"])
+    rng = np.random.default_rng(11)
+    truth, frames = far_frames(chain, rng, measurement)
+    q = chain.random_configurations(rng, 30)
+    measured = chain.forward(q, truth)
+    found = register_frames(chain, q, measured, measurement)
+    position, rotation = found.references["world_to_base"]
+    assert np.allclose(position, frames["world"][0], atol=1e-8)
+    assert (rotation * frames["world"][1].inv()).magnitude() < 1e-8
+    tool_position, tool_rotation = found.references["tool"]
+    assert np.allclose(tool_position, frames["tool"][0], atol=1e-8)
+    if measurement == "pose":
+        assert (tool_rotation * frames["tool"][1].inv()).magnitude() < 1e-8
+    assert found.rms_after < 1e-8 < 1.0 < found.rms_before
+    # the registered frames reproduce every measurement: an independent forward pass
+    registered = chain.frames(q)
+    link = np.linalg.solve(registered[:, 0], registered[:, -2])
+    predicted = rotation.apply(Rotation.from_matrix(link[:, :3, :3]).apply(tool_position) + link[:, :3, 3]) + position
+    assert np.allclose(predicted, measured[:, :3, 3], atol=1e-8)
+
+
+# ------------------------------------------------------------------ regular frames (point 2)
+@pytest.mark.parametrize("pitch_deg", [-90.0, -89.0, 0.0, 89.99, 90.0])
+def test_tool_at_pitch_90_fits_with_a_covariance_and_rank_agrees(imported, pitch_deg):
+    """Full poses, the nominal tool at pitch ±90 deg (gimbal lock of its ZYX angles): the fit converges,
+    the covariance exists (at ae5fbdd: RankDeficientError from the covariance step), and ``rank``'s
+    verdict on the held set is the calibration's (no parameter added by --held auto)."""
+    from linkcal.calibration.workflow import calibrate_and_verify
+    from linkcal.identification.identifiability import identifiability_report
+    from linkcal.measurement.poses import PoseSet
+
+    chain = load_chain(imported["ur5"])
+    p = chain.parameters
+    nominal = p.nominal.copy()
+    nominal[p.index("tool_pitch")] = np.radians(pitch_deg)
+    chain = replace(chain, parameters=p.with_nominal(nominal))
+    rng = np.random.default_rng(3)
+    truth = nominal.copy()
+    free = p.free
+    truth[free] += rng.uniform(-0.3, 0.3, free.sum()) * p.bound[free]
+    q = chain.random_configurations(rng, 40)
+    measured = chain.forward(q, truth)
+    poses = PoseSet(q, measured, chain.joints, "pose")
+    report = calibrate_and_verify(chain, poses, held="model")
+    assert report.result.success and report.at_bound == []
+    assert np.all(np.isfinite(report.result.std[free])) and np.all(report.result.std[free] < 1e-6)
+    assert report.rms["calibrated"]["distance_mm"] < 1e-6
+    rank = identifiability_report(chain, q=q)
+    assert rank.model_held_full_rank and rank.model_held_minimal
+    assert calibrate_and_verify(chain, poses, held="auto").held_auto == []
+
+
+# ------------------------------------------------------------------ --held auto keeps the file's held set (3)
+def test_held_auto_never_frees_what_the_file_holds(imported):
+    from linkcal.calibration.workflow import calibrate_and_verify
+
+    chain = load_chain(imported["ur5"])
+    extra = ["elbow_joint_dz", "wrist_1_joint_dx"]  # identifiable; the file now holds them too
+    chain = chain.with_held(list(chain.parameters.held_names) + extra)
+    rng = np.random.default_rng(5)
+    poses, _ = measure_tracker(chain, tracker_truth(chain, rng), rng, 40, "pose")
+    auto = calibrate_and_verify(chain, poses, held="auto")
+    assert set(chain.parameters.held_names) <= set(auto.held_constant)
+    assert set(auto.held_constant) - set(chain.parameters.held_names) == set(auto.held_auto)
+    recompute = calibrate_and_verify(chain, poses, held="recompute")
+    assert set(extra) - set(recompute.held_constant)  # the old behaviour: a proposal from all parameters
+
+
+# ------------------------------------------------------------------ identifiability where the robot is (4)
+def test_identifiability_is_judged_at_the_registered_marker(imported):
+    """The UR5's nominal tool0 lies on the last joint's axis: judged there, position rows cannot tell that
+    joint's corrections from the tool point (rank 25 of 30). At the registered marker, 100 mm off the
+    axis, only the tool's rotation (which no position sees) is dependent."""
+    from linkcal.calibration.workflow import calibrate_and_verify, identification_matrix
+    from linkcal.identification.identifiability import DEFAULT_RTOL, numerical_rank
+
+    chain = load_chain(imported["ur5"])
+    rng = np.random.default_rng(9)
+    truth = tracker_truth(chain, rng, marker=(0.1, 0.1))
+    poses, _ = measure_tracker(chain, truth, rng, 40, "position")
+    free = chain.parameters.free
+    matrix = identification_matrix(chain, poses.q, "position")[:, free]
+    nominal_rank = numerical_rank(matrix / np.linalg.norm(matrix, axis=0).clip(1e-300), DEFAULT_RTOL)
+    assert nominal_rank == int(free.sum()) - 5
+    report = calibrate_and_verify(chain, poses, held="auto")
+    assert sorted(report.held_auto) == ["tool_pitch", "tool_roll", "tool_yaw"]
+    assert report.extra["identifiability"].startswith("judged at the registered frames")
+
+
+# ------------------------------------------------------------------ pose --degrees and prismatic joints (7)
+def test_pose_degrees_converts_revolute_joints_only(capsys):
+    chain = load_chain(DATA_DIR / "models" / "textbook" / "stanford_arm.yaml")
+    typed = [10.0, 20.0, 0.3, 40.0, 50.0, 60.0]  # q3 is prismatic: 0.3 m
+    code, out, _ = cli(capsys, "pose", "--chain", DATA_DIR / "models" / "textbook" / "stanford_arm.yaml",
+                       "--joints", ",".join(map(str, typed)), "--degrees", "--json")
+    assert code == 0
+    q = np.array([np.radians(10), np.radians(20), 0.3, np.radians(40), np.radians(50), np.radians(60)])
+    assert np.allclose(strict_json(out)["matrix"], chain.forward(q)[0])
+    assert strict_json(out)["joint_units"]["q3"] == "m"
+    code, out, _ = cli(capsys, "pose", "--chain", DATA_DIR / "models" / "textbook" / "stanford_arm.yaml",
+                       "--joints", ",".join(map(str, typed)), "--degrees")
+    assert "q3 = 300.000 mm" in out and "q1 = 10.0000 deg" in out
+
+
+# ------------------------------------------------------------------ weights, tracker columns, filter (8, 6)
+def test_rotation_weight_is_an_option_said_in_help_and_output(capsys, tmp_path, imported):
+    chain = load_chain(imported["ur5"])
+    (table, other), _, _ = campaign(chain, 12, "pose", None, tmp_path)
+    with pytest.raises(SystemExit):
+        main(["calibrate", "--help"])
+    help_text = " ".join(capsys.readouterr().out.split())
+    assert "--weight MM_PER_DEG" in help_text and "default auto" in help_text
+    results = {}
+    for weight in ("0.05", "500"):
+        code, out, err = cli(capsys, "calibrate", "--chain", imported["ur5"], "--poses", table, "--verify", other,
+                             "--weight", weight, "--json")
+        assert code == 0, err
+        report = strict_json(out)
+        assert report["rotation_weight_mm_per_deg"] == pytest.approx(float(weight))
+        results[weight] = report["rms"]["calibrated"]
+    # a light rotation weight fits the positions closer, a heavy one the orientations
+    assert results["0.05"]["distance_mm"] < results["500"]["distance_mm"]
+    assert results["500"]["angle_deg"] < results["0.05"]["angle_deg"]
+    with pytest.raises(SystemExit) as refused:
+        main(["calibrate", "--chain", str(imported["ur5"]), "--poses", str(table), "--weight", "-1"])
+    assert refused.value.code == 2 and "--weight" in capsys.readouterr().err
+
+
+def test_a_tracker_export_with_extra_columns_reads_with_ignore_columns(capsys, tmp_path, imported):
+    import pandas as pd
+
+    chain = load_chain(imported["ur5"])
+    (table, other), floor_mm, _ = campaign(chain, 13, "position", None, tmp_path)
+    frame = pd.read_csv(table, dtype=str)
+    frame.insert(0, "frame", [str(i) for i in range(len(frame))])
+    frame["marker_rms_mm"] = "0.05"
+    frame.to_csv(table, index=False)
+    code, _, err = cli(capsys, "calibrate", "--chain", imported["ur5"], "--poses", table, "--verify", other)
+    assert code == 2 and "'frame'" in err and "--ignore-columns" in err
+    code, out, err = cli(capsys, "calibrate", "--chain", imported["ur5"], "--poses", table, "--verify", other,
+                         "--ignore-columns", "frame,marker_rms_mm", "--json")
+    assert code == 0, err
+    assert strict_json(out)["n_calibration"] == 40
+    code, _, err = cli(capsys, "calibrate", "--chain", imported["ur5"], "--poses", table,
+                       "--ignore-columns", "frame,nosuch")
+    assert code == 2 and "'nosuch'" in err and err.count("\n") == 1
+
+
+def test_filter_after_registration_removes_the_outliers_of_a_far_tracker(capsys, tmp_path, imported):
+    """Against the file's frames every pose is ~2 m off and no outlier stands out (at ae5fbdd nothing
+    was removed); against the registered frames (about 15 mm off with the nominal links) the three
+    150 mm outliers exceed 2.5 times the mean."""
+    from linkcal.measurement.poses import read_poses
+
+    chain = load_chain(imported["ur5"])
+    (table, other), _, _ = campaign(chain, 14, "position", None, tmp_path)
+    poses = read_poses(table, chain)
+    bad = [4, 19, 33]
+    poses.tool2world[bad, 0, 3] += 0.15
+    ids = tuple(f"r{i}" for i in range(len(poses)))
+    poses = replace(poses, ids=ids)
+    write_poses(table, poses, chain)
+    code, out, err = cli(capsys, "calibrate", "--chain", imported["ur5"], "--poses", table, "--verify", other,
+                         "--filter", "--json")
+    assert code == 0, err
+    report = strict_json(out)
+    assert report["filtering"]["removed_ids"] == [f"r{i}" for i in bad]
+    assert report["filtering"]["against"] == "registered frames"

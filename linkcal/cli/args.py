@@ -185,7 +185,7 @@ def add_ignore_columns_argument(parser) -> None:
     """``--ignore-columns NAMES``: pose-table columns not to read."""
     parser.add_argument("--ignore-columns", type=column_names, default=(), metavar="NAMES",
                         help="comma-separated columns of the pose tables not to read (a tracker export's "
-                             "extra columns, e.g. frame,marker_rms_mm); each must exist")
+                             "extra columns, e.g. frame,marker_rms_mm); each must be in the --poses table")
 
 
 def add_measurement_argument(parser) -> None:

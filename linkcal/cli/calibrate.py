@@ -121,7 +121,8 @@ def _command_calibrate(args) -> int:
     if args.verify is not None:
         from linkcal.measurement.poses import read_poses
 
-        extra = read_poses(args.verify, chain, ignore_columns=args.ignore_columns)
+        # the calibration table must have every ignored column (a typo is an error), --verify need not
+        extra = read_poses(args.verify, chain, ignore_columns=args.ignore_columns, require_ignored=False)
         verification = extra if verification is None else _join(verification, extra)
     try:
         report = calibrate_and_verify(chain, calibration, verification, objective=args.objective,

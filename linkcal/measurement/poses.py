@@ -225,14 +225,14 @@ def _expected(chain: Chain) -> str:
     return f"expected {joints}; optionally x_<m|mm>, y_<m|mm>, z_<m|mm>, then qw, qx, qy, qz; and id"
 
 
-def _layout(header: list[str], chain: Chain, source: str, ignore=()) -> _Layout:
+def _layout(header: list[str], chain: Chain, source: str, ignore=(), require_ignored: bool = True) -> _Layout:
     """Check a pose table's header against ``chain`` and say where everything is (``ignore``: columns
     that are not read, e.g. a tracker export's extra ones; each must be in the header)."""
 
     def error(message, name, column=None):
         return InputError(message, source, line=1, column=column or header.index(name) + 1, where=name)
 
-    for name in ignore:
+    for name in ignore if require_ignored else ():
         if name not in header:
             raise InputError(f"column {quote(name)} is to be ignored but the table has no such column; its "
                              f"columns are {', '.join(header)}", source, line=1, where=name)
@@ -302,14 +302,15 @@ def _check_ids(columns: Columns) -> tuple[str, ...]:
     return tuple(ids)
 
 
-def read_poses(path, chain: Chain, ignore_columns=()) -> PoseSet:
+def read_poses(path, chain: Chain, ignore_columns=(), require_ignored: bool = True) -> PoseSet:
     """Read a pose table for ``chain`` (format: module docstring and ``data/README.md``).
 
     Parameters
     ----------
     path : path of the CSV file (UTF-8, with or without a byte-order mark; LF or CRLF)
     chain : the chain whose joints the table's columns follow
-    ignore_columns : names of columns not to read (a tracker export's extra columns); each must exist
+    ignore_columns : names of columns not to read (a tracker export's extra columns)
+    require_ignored : whether each of ``ignore_columns`` must be in the table (a typo is then an error)
 
     Returns
     -------
@@ -333,7 +334,7 @@ def read_poses(path, chain: Chain, ignore_columns=()) -> PoseSet:
     source = str(path)
     header, body, lines = read_csv_rows(path)
     check_unique_columns(header, source)
-    layout = _layout(header, chain, source, tuple(ignore_columns))
+    layout = _layout(header, chain, source, tuple(ignore_columns), require_ignored)
     check_row_widths(header, body, lines, source)
     columns = Columns(source, header, columns_by_name(header, body), lines)
 
