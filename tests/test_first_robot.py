@@ -330,3 +330,30 @@ def test_filter_after_registration_removes_the_outliers_of_a_far_tracker(capsys,
     report = strict_json(out)
     assert report["filtering"]["removed_ids"] == [f"r{i}" for i in bad]
     assert report["filtering"]["against"] == "registered frames"
+
+
+def test_rank_and_select_judge_a_measured_table_at_the_registered_frames(capsys, tmp_path, imported):
+    """The same configurations: as candidates (joints only) judged at the nominal tool on the last joint's
+    axis, five parameters short; measured, at the registered marker, only the tool's three rotations."""
+    import pandas as pd
+
+    chain = load_chain(imported["ur5"])
+    (table, _), _, _ = campaign(chain, 15, "position", None, tmp_path)
+    joints_only = tmp_path / "candidates.csv"
+    frame = pd.read_csv(table, dtype=str)
+    frame[[c for c in frame.columns if c.rsplit("_", 1)[0] in chain.joints]].to_csv(joints_only, index=False)
+    ranks = {}
+    for name, path in (("candidates", joints_only), ("measured", table)):
+        code, out, err = cli(capsys, "rank", "--chain", imported["ur5"], "--poses", path, "--measurement", "position",
+                             "--json")
+        assert code == 0, err
+        ranks[name] = strict_json(out)
+    # 30 identifiable from full poses (4 per revolute joint + 6, thesis eq. 2.1); positions lose the tool's
+    # three rotations, and at the nominal tool0, on wrist_3's axis, two more
+    assert ranks["candidates"]["rank"] == 30 - 3 - 2 and "file" in ranks["candidates"]["judged_at"]
+    assert ranks["measured"]["rank"] == 30 - 3
+    assert ranks["measured"]["judged_at"] == "the frames registered on the measured poses"
+    assert sorted(g[0] for g in ranks["measured"]["dependent_groups"] if len(g) == 1) == \
+        ["tool_pitch", "tool_roll", "tool_yaw"]
+    code, out, err = cli(capsys, "select", "--chain", imported["ur5"], "--poses", table, "--keep", 30, "--json")
+    assert code == 0, err

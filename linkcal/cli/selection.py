@@ -69,6 +69,11 @@ def _command_select(args) -> int:
     rng = pool_generator(args.seed, pool_size)
     pool = np.arange(len(candidates)) if pool_size == len(candidates) and args.poses is not None else (
         draw_pool(len(candidates), pool_size, rng))
+    if args.poses is not None and candidates.measurement in ("pose", "position"):
+        from linkcal.calibration.workflow import registered_chain
+
+        # measured candidates: judge them where the tracker sees the robot, as calibrate does
+        chain, _ = registered_chain(chain, candidates)
     information = pose_information(chain, candidates.q[pool], measurement=measurement)
     if args.time_limit is not None and args.search != "optimal":
         raise InputError("--time-limit applies to --search optimal only", "--time-limit")
