@@ -2,11 +2,17 @@
 
 :func:`calibrate_and_verify` is the whole workflow of ``linkcal calibrate``:
 
-1. identifiability at the calibration configurations (thesis 4.1), with
-   position-only rows for position-only sets, *before* the fit: dependent
-   free parameters are either held automatically (``held="auto"``, the
-   proposal of :func:`linkcal.identification.identifiability.propose_held`)
-   or reported as an error that lists the dependent groups;
+0. registration (:mod:`linkcal.calibration.registration`): world-to-base and
+   tool estimated in closed form from the nominal chain and the measurements,
+   the fit's start and the centre of the frames' bounds (:data:`FRAME_BOUNDS`);
+   the frames are fitted as a small rotation about them
+   (:mod:`linkcal.kinematics.frames`), regular at any pitch;
+1. identifiability at the registered frames and the calibration configurations
+   (thesis 4.1), with position-only rows for position-only sets, *before* the
+   fit: dependent free parameters are either added to the chain's held set
+   (``held="auto"``, the proposal of
+   :func:`linkcal.identification.identifiability.propose_held`) or reported as
+   an error that lists the dependent groups;
 2. fewer residuals than free parameters is an error; a barely determined or
    poorly conditioned problem is fitted but reported in ``warnings``;
 3. the bounded least-squares fit (:func:`linkcal.calibration.fit.calibrate`);
@@ -16,8 +22,9 @@
    differences) and the RMS of the Euclidean position error and of the
    geodesic rotation angle
    (:func:`~linkcal.calibration.pose_errors.pose_error_distance_angle_rms`);
-5. parameters that end on a bound, and parameters whose standard deviation
-   exceeds their bound (not identified by these poses).
+5. parameters that end on a bound (they have no standard deviation: JSON
+   ``null``), and parameters whose standard deviation exceeds their bound
+   (not identified by these poses).
 
 Position-only sets have no rotation numbers: their ``rotation_deg`` and
 ``angle_deg`` are ``None`` (JSON ``null``), never NaN.
@@ -360,7 +367,11 @@ def registered_chain(chain: Chain, poses: "PoseSet | None" = None, register: boo
     measured = poses is not None and poses.measurement in _ROWS and poses.tool2world is not None
     if not (register and measured):
         return regular_frames(chain, euler=euler), None
-    registration = register_frames(chain, poses.q, poses.tool2world, poses.measurement)
+    try:
+        registration = register_frames(chain, poses.q, poses.tool2world, poses.measurement)
+    except ValueError as exc:
+        raise InputError(f"the frames cannot be registered: {exc} (use more varied poses, or --no-register "
+                         "with the frames in the chain file)", poses.source) from None
     regular = regular_frames(chain, references=registration.references, euler=euler)
     bound = regular.parameters.bound.copy()
     for frame in registration.references:
