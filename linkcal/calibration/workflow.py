@@ -536,9 +536,10 @@ def calibrate_and_verify(chain: Chain, calibration: "PoseSet", verification: "Po
     def ids(poses):
         return None if poses is None or poses.ids is None else list(poses.ids)
 
-    extra = {"registered": registration is not None,
+    registered = registration is not None and bool(registration.references)
+    extra = {"registered": registered,
              "registration": None if registration is None else registration.as_dict(),
-             "identifiability": (f"judged at the {'registered' if registration is not None else 'nominal'} "
+             "identifiability": (f"judged at the {'registered' if registered else 'chain file' + chr(39) + 's'} "
                                  f"frames with the {len(calibration)} calibration configurations "
                                  f"({measurement} rows)"),
              "rotation_weight_mm_per_deg": (None if objective == "position" else
