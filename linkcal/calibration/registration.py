@@ -48,13 +48,15 @@ class Registration:
     """What :func:`register_frames` found (SI).
 
     ``references`` maps each registered frame to its position (3,) and :class:`Rotation`;
-    ``moved`` to how far it moved from the chain's nominal frame (m, rad); ``skipped`` a frame to why
+    ``moved`` to how far it moved from the chain's nominal frame (m, rad); ``turned`` are the frames
+    whose rotation was registered (a position-only tool keeps its rotation); ``skipped`` a frame to why
     it was not registered; ``rms_before`` and ``rms_after`` the RMS position distance of the nominal
     chain to the measurements with the file's and with the registered frames (m).
     """
 
     references: dict = field(default_factory=dict)
     moved: dict = field(default_factory=dict)
+    turned: set = field(default_factory=set)
     skipped: dict = field(default_factory=dict)
     rms_before: float = 0.0
     rms_after: float = 0.0
@@ -67,7 +69,8 @@ class Registration:
                              "z_mm": float(position[2] * 1e3),
                              "quaternion_wxyz": [float(v) for v in np.roll(rotation.as_quat(), 1)],
                              "moved_mm": float(self.moved[frame][0] * 1e3),
-                             "turned_deg": float(np.degrees(self.moved[frame][1]))}
+                             "turned_deg": (float(np.degrees(self.moved[frame][1])) if frame in self.turned
+                                            else None)}
         return {"frames": frames, "skipped": dict(self.skipped),
                 "distance_mm_before": float(self.rms_before * 1e3),
                 "distance_mm_after": float(self.rms_after * 1e3)}
@@ -197,8 +200,11 @@ def register_frames(chain: Chain, q, measured_tool2world, measurement: str, p=No
     registration = Registration(skipped=skipped)
     if move_base:
         registration.references["world_to_base"] = (base_position, base_rotation)
+        registration.turned.add("world_to_base")
     if move_tool:
         registration.references["tool"] = (tool_point, tool_rotation)
+        if measurement == "pose":
+            registration.turned.add("tool")
     nominal = {"world_to_base": base0, "tool": tool0}
     for frame, (position, rotation) in registration.references.items():
         start = nominal[frame]

@@ -537,9 +537,10 @@ def calibrate_and_verify(chain: Chain, calibration: "PoseSet", verification: "Po
         return None if poses is None or poses.ids is None else list(poses.ids)
 
     registered = registration is not None and bool(registration.references)
+    where_judged = "registered" if registered else "chain file's"
     extra = {"registered": registered,
              "registration": None if registration is None else registration.as_dict(),
-             "identifiability": (f"judged at the {'registered' if registered else 'chain file' + chr(39) + 's'} "
+             "identifiability": (f"judged at the {where_judged} "
                                  f"frames with the {len(calibration)} calibration configurations "
                                  f"({measurement} rows)"),
              "rotation_weight_mm_per_deg": (None if objective == "position" else

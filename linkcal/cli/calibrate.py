@@ -181,7 +181,8 @@ def _print_text(report, out, args) -> None:
     registration = out.get("registration")
     if registration is not None:
         moved = "; ".join(f"{frame.replace('_', '-')} at x {f['x_mm']:.1f}, y {f['y_mm']:.1f}, z {f['z_mm']:.1f} "
-                          f"mm, moved {f['moved_mm']:.1f} mm and turned {f['turned_deg']:.1f} deg"
+                          f"mm, moved {f['moved_mm']:.1f} mm"
+                          + ("" if f["turned_deg"] is None else f" and turned {f['turned_deg']:.1f} deg")
                           for frame, f in registration["frames"].items())
         print(f"  registration (closed form, before the fit): {moved or 'no frame registered'}; RMS distance "
               f"{registration['distance_mm_before']:.3f} mm with the file's frames, "
@@ -199,7 +200,8 @@ def _print_text(report, out, args) -> None:
     if report.held_auto:
         print(f"  held constant (chosen by --held {report.held}): {', '.join(report.held_auto)}")
     component = "thesis" if thesis else "component"
-    print(f"  RMS errors: '{component}' is the {'thesis' + chr(39) + 's ' if thesis else ''}per-component RMS "
+    definition = "the thesis's per-component RMS" if thesis else "the per-component RMS"
+    print(f"  RMS errors: '{component}' is {definition} "
           "(translation = RMS error length / sqrt 3, rotation from ZYX Euler-angle differences); 'distance' is "
           "the RMS Euclidean position error and 'angle' the RMS geodesic rotation angle")
     print(f"  {'stage':<22} {component + ' mm':>12} {component + ' deg':>13} {'distance mm':>12} {'angle deg':>10}")
