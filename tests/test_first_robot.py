@@ -357,3 +357,48 @@ def test_rank_and_select_judge_a_measured_table_at_the_registered_frames(capsys,
         ["tool_pitch", "tool_roll", "tool_yaw"]
     code, out, err = cli(capsys, "select", "--chain", imported["ur5"], "--poses", table, "--keep", 30, "--json")
     assert code == 0, err
+
+
+@pytest.mark.parametrize("pitch_deg", [-90.0, 45.0, 90.0])
+def test_regular_frames_keep_the_forward_kinematics_and_give_back_the_files_angles(imported, pitch_deg):
+    from scipy.spatial.transform import Rotation
+
+    from linkcal.kinematics.frames import human_values, regular_frames
+
+    chain = load_chain(imported["ur5"])
+    p = chain.parameters
+    values = p.nominal.copy()
+    values[p.index("tool_pitch")] = np.radians(pitch_deg)
+    values[[p.index(n) for n in ("world_yaw", "world_pitch", "world_roll")]] = [0.3, -1.2, 2.0]
+    regular = regular_frames(chain, values)
+    q = chain.random_configurations(np.random.default_rng(1), 10)
+    assert np.allclose(regular.forward(q), chain.forward(q, values), atol=1e-12)
+    assert regular.parameters.nominal[p.index("tool_pitch")] == 0.0  # a correction about the reference
+    moved = regular.parameters.nominal.copy()
+    moved[[p.index(n) for n in ("tool_yaw", "tool_pitch", "tool_roll")]] = [0.01, -0.02, 0.03]
+    back = human_values(regular, moved, chain)
+    assert np.allclose(chain.forward(q, back), regular.forward(q, moved), atol=1e-12)
+    expected = (Rotation.from_euler("ZYX", values[[p.index(n) for n in ("tool_yaw", "tool_pitch", "tool_roll")]])
+                * Rotation.from_euler("ZYX", [0.01, -0.02, 0.03]))
+    got = Rotation.from_euler("ZYX", back[[p.index(n) for n in ("tool_yaw", "tool_pitch", "tool_roll")]])
+    assert (got * expected.inv()).magnitude() < 1e-12
+
+
+def test_the_written_chain_file_reproduces_the_calibrated_robot(capsys, tmp_path, imported):
+    """--out writes the frames back as yaw, pitch and roll in degrees; read again, the file predicts the
+    verification poses as the report says."""
+    from linkcal.calibration.workflow import stage_rms
+    from linkcal.measurement.poses import read_poses
+
+    chain = load_chain(imported["ur5"])
+    (table, other), _, _ = campaign(chain, 16, "pose", np.pi / 2, tmp_path)
+    out = tmp_path / "calibrated.yaml"
+    code, text, err = cli(capsys, "calibrate", "--chain", imported["ur5"], "--poses", table, "--verify", other,
+                          "--out", out, "--json")
+    assert code == 0, err
+    report = strict_json(text)
+    written = load_chain(out)
+    assert "world_yaw: {nominal:" in out.read_text() and " deg," in out.read_text()
+    again = stage_rms(written, read_poses(other, written), written.parameters.nominal)
+    assert again["distance_mm"] == pytest.approx(report["rms"]["verification"]["distance_mm"], rel=1e-6)
+    assert again["angle_deg"] == pytest.approx(report["rms"]["verification"]["angle_deg"], rel=1e-6)
