@@ -38,6 +38,7 @@ _ROWS = {"pose": "full-pose rows", "position": "position rows"}
 def _command_import(args) -> int:
     from linkcal.identification.identifiability import identifiability_report, report_memory_bytes
     from linkcal.kinematics.chainwriter import write_chain
+    from linkcal.kinematics.frames import frame_parameter_names
     from linkcal.kinematics.urdf import chain_from_urdf
 
     out = check_output(args.out, [args.urdf], "--out")
@@ -50,7 +51,9 @@ def _command_import(args) -> int:
                             length_bound=args.length_bound_mm * 1e-3, angle_bound=np.radians(args.angle_bound_deg))
     check_limit(report_memory_bytes(chain, args.poses) / 1e6, args.memory_limit_mb,
                 f"the identifiability report on {args.poses} poses", "MB", "--poses", "--memory-limit-mb")
-    report = identifiability_report(chain, n_poses=args.poses, seed=args.seed, measurement=args.measurement)
+    # frames first (calibrate registers them), then the joint offsets: the proposal holds link corrections
+    report = identifiability_report(chain, n_poses=args.poses, seed=args.seed, measurement=args.measurement,
+                                    prefer_free=frame_parameter_names(chain) + chain.joint_offset_parameters())
     held = report.held_constant if args.hold == "proposed" else []
     chain = chain.with_held(held)
     rows = _ROWS[args.measurement]

@@ -17,6 +17,7 @@ import numpy as np
 from linkcal.errors import InputError
 from linkcal.identification import jacobians
 from linkcal.kinematics.chain import Chain
+from linkcal.kinematics.frames import regular_frames
 
 __all__ = ["DEFAULT_RTOL", "DEFAULT_STEP", "DEFAULT_SCHEME", "MEASUREMENT_ROWS", "GROUP_THRESHOLD",
            "finite_difference_rtol", "measurement_blocks", "report_memory_bytes", "numerical_rank", "null_space",
@@ -270,10 +271,14 @@ def removal_test(matrix, names, rtol: float = DEFAULT_RTOL) -> dict[str, bool]:
     return {name: numerical_rank(np.delete(matrix, j, axis=1), rtol) == full for j, name in enumerate(names)}
 
 
-def propose_held(matrix, names, rtol: float = DEFAULT_RTOL, threshold: float = GROUP_THRESHOLD) -> list[str]:
+def propose_held(matrix, names, rtol: float = DEFAULT_RTOL, threshold: float = GROUP_THRESHOLD,
+                 prefer_free=()) -> list[str]:
     """A minimal set of parameters to hold constant, leaving full column rank.
 
-    Columns are kept greedily while they add rank: first the parameters in
+    Columns are kept greedily while they add rank: first ``prefer_free`` in the order given (e.g. an
+    imported URDF's frames, which registration moves, then its joint offsets, the error a hand-zeroed
+    robot has most: held, an offset would have to be absorbed by translations of the lever arm times
+    the offset, centimetres for degrees), then the parameters in
     no dependent group, then the group members from the last in the model to
     the first; the rest are held. So each group holds the parameters that
     come first in the model, which reproduces the thesis's choices (Y, Ry,
@@ -285,7 +290,9 @@ def propose_held(matrix, names, rtol: float = DEFAULT_RTOL, threshold: float = G
     matrix = matrix / norms
     members = {n for group in dependent_groups(matrix, names, rtol, threshold) for n in group}
     reverse = list(reversed(range(matrix.shape[1])))
-    order = [j for j in reverse if names[j] not in members] + [j for j in reverse if names[j] in members]
+    preferred = [names.index(n) for n in dict.fromkeys(prefer_free) if n in names]  # in the order given
+    order = preferred + [j for j in reverse if names[j] not in members and j not in preferred] + \
+        [j for j in reverse if names[j] in members and j not in preferred]
     kept: list[int] = []
     for j in order:
         if numerical_rank(matrix[:, kept + [j]], rtol) == len(kept) + 1:
@@ -339,7 +346,8 @@ class IdentifiabilityReport:
 def identifiability_report(chain: Chain, method: str = "exact", n_poses: int = 120, seed: int = 0,
                            rng: np.random.Generator | None = None, q=None, length_scale: float = 1.0,
                            rtol: float | None | str = "auto", step: float | None = None, p=None,
-                           measurement: str = "pose", scheme: str = DEFAULT_SCHEME) -> IdentifiabilityReport:
+                           measurement: str = "pose", scheme: str = DEFAULT_SCHEME,
+                           prefer_free=()) -> IdentifiabilityReport:
     """Identifiability of every parameter of ``chain`` from pose or position measurements (thesis 4.2).
 
     Checks whether the model file's held-constant set leaves a full-rank, minimal set.
@@ -371,6 +379,8 @@ def identifiability_report(chain: Chain, method: str = "exact", n_poses: int = 1
         ``"position"``: position-only data, three rows per pose (``measurement_blocks``).
     scheme : {"central", "forward"}
         Difference scheme of the ``numeric`` method; ``"forward"`` is the thesis's method 3.
+    prefer_free : collection of str
+        Parameters the proposed held set keeps free where it can (:func:`propose_held`).
 
     Returns
     -------
@@ -392,6 +402,8 @@ def identifiability_report(chain: Chain, method: str = "exact", n_poses: int = 1
         rtol = finite_difference_rtol(step, scheme) if numeric else DEFAULT_RTOL
     elif rtol is not None and not (np.isfinite(rtol) and 0 < rtol < 1):
         raise InputError(f"the relative tolerance must lie strictly between 0 and 1, got {rtol!r}")
+    if method in ("exact", "numeric"):  # frames as a correction about their nominal: regular at any pitch
+        chain, p = regular_frames(chain, values=p), None
     blocks = measurement_blocks(chain, q, p, method, measurement, step, scheme)
     # position blocks are the first three (translation) rows, so the method's rows still apply
     matrix = jacobians.stack(jacobians.scale_lengths(blocks, chain, length_scale, method))
@@ -409,7 +421,7 @@ def identifiability_report(chain: Chain, method: str = "exact", n_poses: int = 1
         singular_values=np.linalg.svd(matrix, compute_uv=False).tolist(),
         dependent_groups=dependent_groups(matrix, names, group_rtol),
         relations=dependent_relations(matrix, names, group_rtol),
-        held_constant=propose_held(matrix, names, group_rtol),
+        held_constant=propose_held(matrix, names, group_rtol, prefer_free=prefer_free),
         removal_test_dependent=[n for n, dependent in removal.items() if dependent],
         model_held=held_by_model,
         model_held_full_rank=bool(free_rank == int(free.sum())),
