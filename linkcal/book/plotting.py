@@ -1,15 +1,17 @@
-"""Figures of the linkage and its four-bar, in millimetres (display units)."""
+"""Figures of the linkage and its four-bar, of the measurement selection and of the scorecard,
+in millimetres and degrees (display units)."""
 
 from __future__ import annotations
 
 import matplotlib.pyplot as plt
 import numpy as np
 
+from linkcal.calibration.pose_errors import rotation_error, translation_error
 from linkcal.kinematics import fourbar
 from linkcal.kinematics.chain import Chain
 
 __all__ = ["linkage_polylines", "draw_linkage", "draw_frame", "fourbar_world_points", "VERDICT_COLOURS",
-           "draw_scorecard"]
+           "draw_scorecard", "draw_selection_errors"]
 
 
 def fourbar_world_points(chain: Chain, q, p=None) -> np.ndarray | None:
@@ -112,3 +114,39 @@ def draw_scorecard(summary, ax=None):
     ax.set_xlabel("share of the table's cells")
     ax.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=3, fontsize=7, frameon=False)
     return ax
+
+
+def draw_selection_errors(report, quantity: str, figure_numbers):
+    """The pose errors of a :class:`linkcal.measurement.pipeline.MeasurementReport` before (all
+    raw poses, with the cutoff dashed) and after the measurement selection (thesis 5.2.2),
+    against the end-effector's x position and the J1 angle: a 2 x 2 figure, as the thesis's
+    figures 5.6 to 5.13.
+
+    ``quantity`` is ``"translation"`` (mm) or ``"rotation"`` (deg); ``figure_numbers`` are the
+    thesis's figure numbers ``((x initial, x final), (J1 initial, J1 final))`` for the titles.
+    """
+    if quantity == "translation":
+        values, cutoff = translation_error(report.errors) * 1e3, report.result.translation_cutoff * 1e3
+        label = "translation error (mm)"
+    elif quantity == "rotation":
+        values = np.degrees(rotation_error(report.errors))
+        cutoff, label = np.degrees(report.result.rotation_cutoff), "rotation error (deg)"
+    else:
+        raise ValueError(f"quantity must be 'translation' or 'rotation', got {quantity!r}")
+    kept = report.result.kept
+    abscissas = ((report.raw.position[:, 0] * 1e3, "x position (mm)"),
+                 (np.degrees(report.raw.q[:, 0]), "J1 angle (deg)"))
+    fig, axes = plt.subplots(2, 2, figsize=(8, 6), sharey="row")
+    for row, (abscissa, name) in enumerate(abscissas):
+        for column, (mask, stage) in enumerate(((np.ones_like(kept), "initial"), (kept, "final"))):
+            ax = axes[row, column]
+            ax.plot(abscissa[mask], values[mask], ".", markersize=3)
+            if column == 0:
+                ax.axhline(cutoff, color="tab:red", linewidth=0.8, linestyle="--", label="cutoff")
+                ax.legend(fontsize=7)
+            ax.set_title(f"{stage} (thesis figure 5.{figure_numbers[row][column]})", fontsize=9)
+            ax.set_xlabel(name)
+            ax.set_ylabel(label)
+            ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    return fig
