@@ -11,7 +11,7 @@ from linkcal.kinematics import fourbar
 from linkcal.kinematics.chain import Chain
 
 __all__ = ["linkage_polylines", "draw_linkage", "draw_frame", "fourbar_world_points", "VERDICT_COLOURS",
-           "draw_scorecard", "draw_selection_errors"]
+           "draw_scorecard", "draw_selection_errors", "draw_straight_lines", "draw_log_rates"]
 
 
 def fourbar_world_points(chain: Chain, q, p=None) -> np.ndarray | None:
@@ -149,4 +149,41 @@ def draw_selection_errors(report, quantity: str, figure_numbers):
             ax.set_ylabel(label)
             ax.grid(True, alpha=0.3)
     fig.tight_layout()
+    return fig
+
+
+def draw_straight_lines(lines):
+    """Distance from the fitted line (mm) and tracker indicator against the normalised position
+    on the line, one panel per move of :func:`linkcal.thesis.budget.straight_lines` (thesis
+    figures 5.3 to 5.5)."""
+    fig, axes = plt.subplots(1, len(lines), figsize=(10, 3.2), sharey=True)
+    for ax, (axis, line) in zip(axes, lines.items()):
+        ax.plot(line["position"], line["distance"] * 1e3, ".", markersize=3,
+                label="distance to the line")
+        ax.plot(line["position"], line["indicator"] * 1e3, ".", markersize=2, alpha=0.5,
+                label="tracker indicator")
+        ax.set_title(f"{axis}-direction (thesis figure 5.{3 + 'xyz'.index(axis)})", fontsize=9)
+        ax.set_xlabel("normalised position on the line")
+        ax.grid(True, alpha=0.3)
+    axes[0].set_ylabel("mm")
+    axes[0].legend(fontsize=7)
+    return fig
+
+
+def draw_log_rates(encoders, tracker, recording):
+    """Rows per whole second of an encoder log and of a tracker log (the end-effector tool's
+    rows), over the recording, on a log scale (thesis 5.2.1)."""
+    encoder_seconds, encoder_counts = np.unique(encoders.timestamp, return_counts=True)
+    rows = tracker.tool == recording.end_effector_tool
+    tracker_seconds, tracker_counts = np.unique(tracker.timestamp[rows], return_counts=True)
+    fig, ax = plt.subplots(figsize=(7, 3))
+    ax.step(encoder_seconds - encoder_seconds[0], encoder_counts, where="post",
+            label="encoder samples")
+    ax.step(tracker_seconds - encoder_seconds[0], tracker_counts, where="post",
+            label="tracker frames")
+    ax.set_xlabel("time since the first encoder sample (s)")
+    ax.set_ylabel("rows per second")
+    ax.set_yscale("log")
+    ax.legend(fontsize=8)
+    ax.grid(True, alpha=0.3)
     return fig

@@ -6,7 +6,8 @@ table of the twin's error sources (:func:`error_sources`), the comparison of the
 under marker noise (:func:`tool_fit_noise`, thesis 5.1.3 and 7.3) and the error budget, one
 source at a time (:func:`error_budget`): the twin records the same motion with only some of its
 error sources, runs the pipeline of thesis 5.2 and compares the kept poses with the true
-linkage and with the nominal model.
+linkage and with the nominal model; and the straight moves of the reference robot that bound
+the tracker's error in motion (:func:`straight_lines`, thesis 5.1.3).
 """
 
 from __future__ import annotations
@@ -21,14 +22,16 @@ import yaml
 
 from linkcal.calibration.pose_errors import pose_error_components, pose_error_rms
 from linkcal.kinematics.chain import Chain
-from linkcal.measurement.logs import ENCODER_FILE
+from linkcal.measurement.logs import ENCODER_FILE, TRACKER_FILE, read_tracker_log
 from linkcal.measurement.pipeline import prepare_poses_from_logs
-from linkcal.measurement.tracker import fit_rms, markers_from_tool2world, tool2world_from_markers
+from linkcal.measurement.tracker import (distance_to_line, fit_line, fit_rms, markers_from_tool2world,
+                                         tool2world_from_markers)
 from linkcal.thesis import campaign as twin
 from linkcal.thesis.models import DATA_DIR
 
 __all__ = ["CampaignFolder", "open_campaign", "error_sources", "ALL_BUT_LINKAGE", "LINKAGE_SOURCES",
-           "budget_cases", "error_budget", "TOOL_FITS", "tool_fit_noise", "true_markers"]
+           "budget_cases", "error_budget", "TOOL_FITS", "tool_fit_noise", "true_markers", "lines_folder",
+           "straight_lines", "line_distances"]
 
 #: the row of the budget with the sources of the thesis's simulation (7.3) and the twin's other
 #: measurement errors: everything but the linkage's own errors
@@ -175,3 +178,36 @@ def tool_fit_noise(chain: Chain, q, noises: dict[str, np.ndarray]) -> pd.DataFra
 def true_markers(chain: Chain, q) -> np.ndarray:
     """The end-effector tool's markers ``(N, M, 3)`` at configurations ``q``, without error."""
     return markers_from_tool2world(chain.forward(q), np.stack(list(chain.markers.values())))
+
+
+def lines_folder(campaign: CampaignFolder) -> Path:
+    """The straight-line recordings of ``campaign``, or the committed campaign's where it has none."""
+    own = campaign.folder / twin.LINES_DIR
+    return own if own.exists() else DATA_DIR / "campaign" / twin.LINES_DIR
+
+
+def straight_lines(folder) -> dict[str, pd.DataFrame]:
+    """The F200i's straight moves along x, y and z (thesis 5.1.3, figures 5.3 to 5.5), by axis.
+
+    ``folder`` holds one tracker log per axis (``x/tracker.csv`` ...). A straight line is fitted
+    to each move's measured positions (:func:`linkcal.measurement.tracker.fit_line`); one row per
+    frame: its ``position`` along the line (0 to 1), its ``distance`` from the line and the
+    tracker's ``indicator`` (metres).
+    """
+    lines = {}
+    for axis in "xyz":
+        log = read_tracker_log(Path(folder) / axis / TRACKER_FILE)
+        distance, position = distance_to_line(log.translation, *fit_line(log.translation))
+        lines[axis] = pd.DataFrame({"position": position, "distance": distance,
+                                    "indicator": log.rms_error})
+    return lines
+
+
+def line_distances(lines: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """Frames, median, mean and largest distance (mm) from the fitted line of each of
+    :func:`straight_lines`."""
+    return pd.DataFrame([{"F200i move": axis, "frames": len(line),
+                          "median distance (mm)": np.median(line["distance"]) * 1e3,
+                          "mean distance (mm)": line["distance"].mean() * 1e3,
+                          "largest distance (mm)": line["distance"].max() * 1e3}
+                         for axis, line in lines.items()])
