@@ -40,6 +40,7 @@ _MM, _DEG = 1e3, np.degrees(1.0)
 _CHAPTER_4 = "{ref}`chap-parameters`"
 _CHAPTER_6 = "{ref}`chap-pose-selection`"
 _CHAPTER_7 = "{ref}`chap-calibration`"
+_ERROR_COLUMNS = ("calibrated (mm)", "calibrated (deg)", "verification (mm)", "verification (deg)")
 _SIMULATED = ("initial_translation_rms_mm", "initial_rotation_rms_deg",
               "calibrated_translation_rms_mm", "calibrated_rotation_rms_deg")
 
@@ -97,7 +98,8 @@ def held_set_swaps(chain, calibration, verification, swaps, check_q) -> pd.DataF
     Jacobian judges whether the free parameters are identifiable. The thesis's objective
     (thesis 7.1). One row per held set: whether its free parameters are identifiable, the RMS
     errors on the calibration and the verification poses (in mm and degrees, the thesis's
-    definitions) and the free parameters that end on a bound.
+    definitions) and the free parameters that end on a bound; a held set whose free parameters
+    are not identifiable is not calibrated (NaN errors).
     """
     names = list(chain.parameters.names)
     own = list(chain.parameters.held_names)
@@ -108,18 +110,20 @@ def held_set_swaps(chain, calibration, verification, swaps, check_q) -> pd.DataF
     rows = []
     for label, held in alternatives.items():
         free = np.array([p not in held for p in names])
+        identifiable = bool(ident.numerical_rank(jacobian[:, free]) == free.sum())
+        row = {"held": label, "free parameters identifiable": identifiable}
+        if not identifiable:  # no unique fit to report
+            rows.append(row | {column: np.nan for column in _ERROR_COLUMNS}
+                        | {"at a bound": "not calibrated"})
+            continue
         result = calibrate(chain, calibration.q, calibration.tool2world, objective="thesis",
                            free=free)
         verified = result.rms(verification.q, verification.tool2world)
         bounded = [n for n, b, f in zip(names, result.at_bound, free) if b and f]
-        rows.append({"held": label,
-                     "free parameters identifiable": ident.numerical_rank(jacobian[:, free])
-                     == free.sum(),
-                     "calibrated (mm)": result.rms_calibrated[0] * _MM,
-                     "calibrated (deg)": result.rms_calibrated[1] * _DEG,
-                     "verification (mm)": verified[0] * _MM,
-                     "verification (deg)": verified[1] * _DEG,
-                     "at a bound": ", ".join(bounded) or "none"})
+        errors = (result.rms_calibrated[0] * _MM, result.rms_calibrated[1] * _DEG,
+                  verified[0] * _MM, verified[1] * _DEG)
+        rows.append(row | dict(zip(_ERROR_COLUMNS, errors))
+                    | {"at a bound": ", ".join(bounded) or "none"})
     return pd.DataFrame(rows)
 
 

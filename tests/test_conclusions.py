@@ -1,0 +1,152 @@
+"""The checks of the thesis's conclusions (chapter 8), on scored cells built by hand."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from linkcal.book import conclusions, scorecard
+from linkcal.book.conclusions import Cells, verdict_of
+from linkcal.identification import identifiability as ident
+from linkcal.identification import jacobians
+from linkcal.thesis.models import MODELS, load_model
+
+
+def cells(*rows) -> pd.DataFrame:
+    """Scored cells (the columns of :func:`scorecard.score`) from (table, row, column, thesis, here)."""
+    return pd.DataFrame([{"table": t, "row": str(r), "column": c, "thesis": th, "here": h}
+                         for t, r, c, th, h in rows])
+
+
+def test_verdict_of():
+    assert verdict_of(True) == "confirmed"
+    assert verdict_of(True, on_twin=True) == "confirmed on the twin"
+    assert verdict_of(False, partly=True, on_twin=True) == "partly confirmed"
+    assert verdict_of(False, partly=False) == verdict_of(False) == "not confirmed"
+
+
+def test_cells_look_up_by_table_row_and_column_with_numeric_rows_as_text():
+    lookup = Cells(cells(("7.12", 1, "initial_translation_rms_mm", 6.29, 6.0)))
+    assert lookup.here("7.12", 1, "initial_translation_rms_mm") == 6.0
+    assert lookup.thesis("7.12", "1", "initial_translation_rms_mm") == 6.29
+    with pytest.raises(KeyError):
+        lookup.here("7.12", 2, "initial_translation_rms_mm")
+
+
+def test_elimination_against_exhaustive_compares_the_left_out_poses_as_sets():
+    left_out = {"O1": ("1 2 3 4 5", "5 4 3 2 1"), "O2": ("1 2 3 4 5", "1 2 3 4 6"),
+                "O3": ("7 8 9 10 11", "7 8 9 10 11"), "O4": ("1 2 3 4 5", "1 2 3 4 5"),
+                "O5": ("1 2 3 4 5", "2 3 4 5 6")}
+    rows = [(table, c, "poses_not_selected", None, pair[i])
+            for c, pair in left_out.items() for i, table in enumerate(("6.6", "6.7"))]
+    finding = conclusions.check_elimination(Cells(cells(*rows)))
+    assert "for 3 of 5 criteria" in finding.found
+    assert finding.verdict == "partly confirmed"
+    same = [(table, c, "poses_not_selected", None, "1 2 3 4 5") for c in conclusions.CRITERIA
+            for table in ("6.6", "6.7")]
+    assert conclusions.check_elimination(Cells(cells(*same))).verdict == "confirmed on the twin"
+
+
+def test_criteria_against_random_counts_selections_two_deviations_better():
+    column = "translation_rms_verification_mm"
+    rows = [("6.8", "average", column, None, 10.0), ("6.8", "std_dev", column, None, 1.0),
+            ("6.14", "average", column, None, 8.0), ("6.14", "std_dev", column, None, 0.5)]
+    # 15 of 20: z = -3 (better), -1, 0, +1, +2; 50 of 100: all at the random average
+    rows += [("6.9", c, column, None, v) for c, v in zip(conclusions.CRITERIA, (7, 9, 10, 11, 12))]
+    rows += [("6.15", c, column, None, 8.0) for c in conclusions.CRITERIA]
+    finding = conclusions.check_criteria_on_twin(Cells(cells(*rows)))
+    assert "15 of 20: random 10.00 ± 1.00 mm, criteria -3.0 to +2.0 standard deviations" in finding.found
+    assert "50 of 100: random 8.00 ± 0.50 mm, criteria +0.0 to +0.0" in finding.found
+    assert "1 of 10 selections beat random poses" in finding.found
+    assert finding.verdict == "not confirmed"
+
+
+def experimental_cells(calibrated_mm, verification_mm, at_bound_here, at_bound_thesis):
+    rows = []
+    for n, table in conclusions.RMS_TABLES.items():
+        for stage, (mm, deg) in {"initial": (25.0, 3.0), "calibrated": (calibrated_mm[n], 1.4),
+                                 "verification": (verification_mm[n], 1.5)}.items():
+            rows += [(table, stage, "translation_rms_mm", None, mm),
+                     (table, stage, "rotation_rms_deg", None, deg)]
+    for n, table in conclusions.PARAMETER_TABLES.items():
+        for name in ("d3", "a1", "L1"):
+            rows.append((table, name, "at_bound", str(name in at_bound_thesis[n]).upper(),
+                         name in at_bound_here[n]))
+    return Cells(cells(*rows))
+
+
+def test_experimental_calibration_findings_8_to_11():
+    calibrated = {1: 6.5, 2: 6.4, 3: 6.3, 4: 6.2}
+    verification = {1: 6.0, 2: 7.0, 3: 6.0, 4: 6.0}
+    here = {1: ["d3"], 2: ["d3", "a1"], 3: ["d3"], 4: ["d3"]}
+    thesis = {1: ["d3"], 2: ["d3"], 3: ["d3"], 4: ["d3", "L1"]}
+    reduced, ordering, bounds, below = conclusions.check_experimental_calibration(
+        experimental_cells(calibrated, verification, here, thesis))
+    assert [f.number for f in (reduced, ordering, bounds, below)] == [8, 9, 10, 11]
+    assert "from 25.00 mm and 3.00° to 6.20-6.50 mm and 1.40-1.40°" in reduced.found
+    assert reduced.verdict == "confirmed on the twin"
+    # model 4 is lowest, not model 2; model 3 gains 0.2 mm over model 1
+    assert "gains 0.20 mm" in ordering.found and "model 4 is lowest" in ordering.found
+    assert ordering.verdict == "partly confirmed"
+    assert "model 2: d3, a1 (thesis d3)" in bounds.found
+    assert "model 4: d3 (thesis d3, L1)" in bounds.found
+    assert bounds.verdict == "partly confirmed"  # d3 shared by every model, the sets not equal
+    assert "for 3 of 4 models" in below.found and below.verdict == "partly confirmed"
+
+
+def test_held_choice_and_length_unit_findings():
+    held = pd.DataFrame({"verification (mm)": [6.0, 6.0002, 6.0001]})
+    finding = conclusions.check_held_choice(held)
+    assert "by less than 0.001 mm" in finding.found and finding.verdict == "confirmed on the twin"
+    spread = conclusions.check_held_choice(pd.DataFrame({"verification (mm)": [6.0, 6.1]}))
+    assert "by at most 0.100 mm" in spread.found and spread.verdict == "partly confirmed"
+    units = conclusions.check_length_unit({"km": 18, "m": 18, "nm": 12})
+    assert units.found.endswith("km 18, m 18, nm 12; only nm changes it.")
+    assert units.verdict == "confirmed"
+    assert conclusions.check_length_unit({"km": 17, "m": 18, "nm": 12}).verdict == "partly confirmed"
+
+
+def test_ranks_by_length_unit_equals_the_rank_of_the_scaled_exact_jacobian():
+    chain = load_model(1)
+    q = chain.random_configurations(np.random.default_rng(3), 40)
+    scales = {"m": 1.0, "mm": 1e3, "nm": 1e9}
+    blocks = jacobians.exact_jacobian(chain, q)
+    expected = {unit: ident.numerical_rank(jacobians.stack(jacobians.scale_lengths(
+        blocks, chain, scale, "exact")), ident.DEFAULT_RTOL) for unit, scale in scales.items()}
+    assert conclusions.ranks_by_length_unit(chain, q, scales) == expected
+    assert expected["m"] == 18
+
+
+def test_held_set_swaps_within_a_group_fit_alike_and_a_swap_across_groups_is_not_identifiable():
+    chain = load_model(1)
+    rng = np.random.default_rng(5)
+    truth = chain.parameters.nominal.copy()
+    free = chain.parameters.free
+    truth[free] += 2e-4 * rng.standard_normal(free.sum())  # 0.2 mm and 0.01° scale errors
+    q = chain.random_configurations(rng, 50)
+    poses = SimpleNamespace(q=q[:35], tool2world=chain.forward(q[:35], truth))
+    verify = SimpleNamespace(q=q[35:], tool2world=chain.forward(q[35:], truth))
+    # a1 and a3 are one dependent group; freeing a1 while holding d3 leaves a1 and a3 both free
+    table = conclusions.held_set_swaps(chain, poses, verify, [("a1", "a3"), ("a1", "d3")],
+                                       chain.random_configurations(np.random.default_rng(6), 60))
+    assert list(table["held"]) == ["thesis (Y, Ry, d1, a1)", "a3 instead of a1", "d3 instead of a1"]
+    assert list(table["free parameters identifiable"]) == [True, True, False]
+    # noise-free poses of a chain the model holds: both identifiable held sets fit them exactly
+    assert table.loc[:1, "verification (mm)"].max() < 1e-4
+    assert table.loc[:1, "calibrated (deg)"].max() < 1e-5
+    assert list(table["at a bound"]) == ["none", "none", "not calibrated"]
+    assert table.loc[2, ["calibrated (mm)", "verification (mm)"]].isna().all()
+
+
+def test_check_conclusions_on_the_golden_snapshot_gives_seventeen_findings_in_order():
+    records = scorecard.load_snapshot(scorecard.ROOT / "tests" / "golden" / "reproduction")
+    scored = scorecard.score(records)
+    held = pd.DataFrame({"verification (mm)": [6.0, 6.0]})
+    table = conclusions.check_conclusions(scored, [True] * 4, held, {"m": 18, "nm": 12})
+    assert list(table["#"]) == list(range(1, 18))
+    assert list(table.columns) == ["#", "the thesis concludes", "the book finds", "verdict", "where"]
+    assert set(table["verdict"].str.split(" \\(").str[0]) <= set(conclusions.VERDICTS)
+    assert list(table["verdict"][-4:]) == ["not checkable here"] * 4
+    assert table.loc[0, "verdict"] == "confirmed"  # the snapshot's ranks are the thesis's
+    assert len(MODELS) == 4
