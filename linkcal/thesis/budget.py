@@ -30,7 +30,7 @@ from linkcal.thesis import campaign as twin
 from linkcal.thesis.models import DATA_DIR
 
 __all__ = ["CampaignFolder", "open_campaign", "error_sources", "ALL_BUT_LINKAGE", "LINKAGE_SOURCES",
-           "budget_cases", "error_budget", "TOOL_FITS", "tool_fit_noise", "true_markers", "lines_folder",
+           "budget_cases", "kept_rms", "error_budget", "TOOL_FITS", "tool_fit_noise", "true_markers", "lines_folder",
            "straight_lines", "line_distances"]
 
 #: the row of the budget with the sources of the thesis's simulation (7.3) and the twin's other
@@ -126,6 +126,14 @@ def budget_cases(config: twin.CampaignConfig, duration_s: float) -> list[tuple[s
     return cases
 
 
+def kept_rms(report, chain: Chain, p=None) -> tuple[float, float]:
+    """The pooled RMS translation (m) and rotation (rad) error of the poses a
+    :class:`linkcal.measurement.pipeline.MeasurementReport` kept, against ``chain`` at parameters
+    ``p`` (default nominal): against the twin's true linkage, the measurement error alone."""
+    kept = report.raw.subset(report.result.kept)
+    return pose_error_rms(pose_error_components(kept.tool2world, chain.forward(kept.q, p)))
+
+
 def error_budget(config: twin.CampaignConfig, campaign_seed: int, chain: Chain, duration_s: float,
                  seed: int = 0, **pipeline) -> pd.DataFrame:
     """The pooled RMS error of the kept poses of each of :func:`budget_cases`, in SI units.
@@ -142,11 +150,10 @@ def error_budget(config: twin.CampaignConfig, campaign_seed: int, chain: Chain, 
     for name, case in budget_cases(config, duration_s):
         simulated = twin.simulate_campaign(case, campaign_seed, sets=[config.sets[0]])
         _, _, report = prepare_poses_from_logs(*simulated.sets[0].logs(), chain, seed, **pipeline)
-        kept = report.raw.subset(report.result.kept)
-        truth_t, truth_r = pose_error_rms(pose_error_components(
-            kept.tool2world, simulated.chain.forward(kept.q, simulated.true_values)))
+        truth_t, truth_r = kept_rms(report, simulated.chain, simulated.true_values)
         nominal_t, nominal_r = report.rms("kept")
-        rows.append({"sources": name, "kept": len(kept), "truth_translation": truth_t,
+        rows.append({"sources": name, "kept": int(report.result.kept.sum()),
+                     "truth_translation": truth_t,
                      "truth_rotation": truth_r, "nominal_translation": nominal_t,
                      "nominal_rotation": nominal_r})
     return pd.DataFrame(rows)
