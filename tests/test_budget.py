@@ -84,7 +84,8 @@ def test_tool_fit_noise_of_exact_and_of_shifted_markers():
     table = budget.tool_fit_noise(chain, q, {"none": markers, "shift": markers + shift})
     assert list(table["fit"]) == ["cross products", "least squares"] * 2
     exact, shifted = table.iloc[:2], table.iloc[2:]
-    assert exact[["RMS translation (mm)", "RMS rotation (deg)", "mean indicator (mm)"]].abs().max().max() < 1e-9
+    errors = ["RMS translation (mm)", "RMS rotation (deg)", "mean indicator (mm)"]
+    assert exact[errors].abs().max().max() < 1e-9
     # pooled over the three components: 1 mm along one axis is 1/sqrt(3) mm RMS
     assert shifted["RMS translation (mm)"].to_numpy() == pytest.approx([1 / np.sqrt(3)] * 2, rel=1e-9)
     assert shifted["RMS rotation (deg)"].max() < 1e-9

@@ -150,3 +150,55 @@ def test_check_conclusions_on_the_golden_snapshot_gives_seventeen_findings_in_or
     assert list(table["verdict"][-4:]) == ["not checkable here"] * 4
     assert table.loc[0, "verdict"] == "confirmed"  # the snapshot's ranks are the thesis's
     assert len(MODELS) == 4
+
+
+def test_method_3_and_ranks_findings_from_tables_4_1_to_4_4():
+    rows = []
+    for n, (rank, over, jtj) in zip(MODELS, ((18, 19, 18), (21, 22, 21), (20, 20, 20), (23, 25, 24))):
+        rows += [(f"4.{n}", "rank_J", "method_1", rank, rank), (f"4.{n}", "rank_J", "method_2", rank, rank),
+                 (f"4.{n}", "n_parameters", "method_1", rank + 4, rank + 4),
+                 (f"4.{n}", "rank_J", "method_3", over, over), (f"4.{n}", "rank_JtJ", "method_3", jtj, jtj)]
+    lookup = Cells(cells(*rows))
+    method_3 = conclusions.check_method_3(lookup)
+    # model 3's method 3 is not above the true rank, model 4's JᵀJ is one too high
+    assert "for 3 of 4 models; the rank of JᵀJ is right for 3 of 4" in method_3.found
+    assert method_3.verdict == "partly confirmed"
+    ranks = conclusions.check_ranks(lookup, [True, True, False, True])
+    assert "ranks 18, 21, 20, 23 of 22, 25, 24, 27 parameters" in ranks.found
+    assert "equals the thesis's for 3 of 4 models" in ranks.found
+    assert ranks.verdict == "not confirmed"
+    assert conclusions.check_ranks(lookup, [True] * 4).verdict == "confirmed"
+
+
+def test_planar_gains_finding_from_table_6_23():
+    case_1 = {"O1": 40.0, "O2": 30.0, "O3": -10.0, "O4": 25.0, "O5": 50.0}
+    case_4 = {"O1": 2.0, "O2": 1.0, "O3": 0.5, "O4": -1.0, "O5": 3.0}
+    rows = [("6.23", c, f"case_{k}_pct", None, v) for k, gains in ((1, case_1), (4, case_4))
+            for c, v in gains.items()]
+    finding = conclusions.check_planar_gains(Cells(cells(*rows)))
+    assert "case 1: O1 +40 %, O2 +30 %, O3 -10 %, O4 +25 %, O5 +50 %" in finding.found
+    assert finding.verdict == "confirmed"
+    rows = [r if r[1:3] != ("O3", "case_1_pct") else ("6.23", "O3", "case_1_pct", None, 5.0) for r in rows]
+    finding = conclusions.check_planar_gains(Cells(cells(*rows)))
+    assert "O3 is not worse than random here" in finding.found
+    assert finding.verdict == "partly confirmed"
+
+
+def test_simulated_calibration_findings_from_tables_7_9_and_7_12():
+    rows = []
+    for n in MODELS:  # encoder alone: translation up, rotation down after calibration
+        rows += [("7.9", n, c, None, v) for c, v in zip(conclusions._SIMULATED, (0.28, 0.15, 0.3, 0.1))]
+        rows += [("7.12", n, c, 6.29 if c.startswith("initial_t") else None, v)
+                 for c, v in zip(conclusions._SIMULATED, (6.0, 0.35, 5.9, 0.3))]
+    rows += [("7.1", stage, column, None, v) for stage, (t, r) in
+             {"initial": (25.0, 3.0), "calibrated": (6.5, 1.4), "verification": (6.0, 1.5)}.items()
+             for column, v in (("translation_rms_mm", t), ("rotation_rms_deg", r))]
+    for table in ("7.3", "7.5", "7.7"):
+        rows += [(table, stage, column, None, 1.0) for stage in ("initial", "calibrated", "verification")
+                 for column in ("translation_rms_mm", "rotation_rms_deg")]
+    trade, shares = conclusions.check_simulated_calibration(Cells(cells(*rows)))
+    assert trade.verdict == "confirmed"  # 6.0 within 15 % of 6.29, 5.9 > 0.9 * 6.0
+    assert "0.30-0.30 mm and 0.10-0.10° after calibration" in trade.found
+    # 5.9 of 6.5 mm (91 %) and 0.3 of 1.4° (21 %)
+    assert "91% in translation, 21% in rotation" in shares.found
+    assert shares.verdict == "confirmed on the twin"

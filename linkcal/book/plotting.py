@@ -126,8 +126,8 @@ def draw_selection_errors(report, quantity: str, figure_numbers):
     thesis's figure numbers ``((x initial, x final), (J1 initial, J1 final))`` for the titles.
     """
     if quantity == "translation":
-        values, cutoff = translation_error(report.errors) * 1e3, report.result.translation_cutoff * 1e3
-        label = "translation error (mm)"
+        values = translation_error(report.errors) * 1e3
+        cutoff, label = report.result.translation_cutoff * 1e3, "translation error (mm)"
     elif quantity == "rotation":
         values = np.degrees(rotation_error(report.errors))
         cutoff, label = np.degrees(report.result.rotation_cutoff), "rotation error (deg)"

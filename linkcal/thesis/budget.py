@@ -30,8 +30,8 @@ from linkcal.thesis import campaign as twin
 from linkcal.thesis.models import DATA_DIR
 
 __all__ = ["CampaignFolder", "open_campaign", "error_sources", "ALL_BUT_LINKAGE", "LINKAGE_SOURCES",
-           "budget_cases", "kept_rms", "error_budget", "TOOL_FITS", "tool_fit_noise", "true_markers", "lines_folder",
-           "straight_lines", "line_distances"]
+           "budget_cases", "kept_rms", "error_budget", "TOOL_FITS", "tool_fit_noise", "true_markers",
+           "lines_folder", "straight_lines", "line_distances"]
 
 #: the row of the budget with the sources of the thesis's simulation (7.3) and the twin's other
 #: measurement errors: everything but the linkage's own errors
