@@ -113,3 +113,30 @@ def test_straight_lines_measure_the_distance_from_the_fitted_line(tmp_path):
     assert list(table["frames"]) == [n] * 3
     for column in ("median distance (mm)", "mean distance (mm)", "largest distance (mm)"):
         assert table[column].to_numpy() == pytest.approx([0.2] * 3, rel=1e-3)
+
+
+def test_tool_distance_rules_against_hand_computed_distances():
+    # markers 60, 80 and 100 mm apart (a 3-4-5 right triangle of 20 mm units)
+    right = np.array([[0.0, 0.0, 0.0], [0.06, 0.0, 0.0], [0.0, 0.08, 0.0]])
+    close = np.array([[0.0, 0.0, 0.0], [0.06, 0.0, 0.0], [0.03, 0.0515, 0.0]])  # 60, ~59.6, ~59.6
+    table = budget.tool_distance_rules({"right": right, "close": close}, 50.0, 5.0).set_index("tool")
+    assert table.loc["right", "marker distances (mm)"] == "60.0, 80.0, 100.0"
+    assert table.loc["right", "smallest distance (mm)"] == pytest.approx(60.0)
+    assert table.loc["right", "smallest difference (mm)"] == pytest.approx(20.0)
+    assert table.loc["right", "rules met"]
+    assert not table.loc["close", "rules met"]  # distances within 5 mm of each other
+
+
+def test_static_noise_of_the_committed_sets_is_the_spread_of_the_reference_tool():
+    from linkcal.measurement.logs import OK, read_tracker_log
+    from linkcal.thesis.models import thesis_recording
+
+    campaign = budget.open_campaign("")
+    recording = thesis_recording()
+    noise = budget.static_noise(campaign.sets, recording)
+    assert list(noise) == ["set1", "set2", "set3"]
+    log = read_tracker_log(campaign.sets[0] / "tracker.csv", tools=recording.tools)
+    still = log.translation[(log.tool == recording.reference_tool) & (log.status == OK)]
+    spread = still - still.mean(axis=0)
+    # the RMS distance from the mean position
+    assert noise["set1"] == pytest.approx(np.sqrt(np.mean(np.sum(spread ** 2, axis=1))), rel=1e-9)

@@ -7,7 +7,9 @@ under marker noise (:func:`tool_fit_noise`, thesis 5.1.3 and 7.3) and the error 
 source at a time (:func:`error_budget`): the twin records the same motion with only some of its
 error sources, runs the pipeline of thesis 5.2 and compares the kept poses with the true
 linkage and with the nominal model; and the straight moves of the reference robot that bound
-the tracker's error in motion (:func:`straight_lines`, thesis 5.1.3).
+the tracker's error in motion (:func:`straight_lines`, thesis 5.1.3), the static noise of the
+reference tool (:func:`static_noise`) and the rules that tell tools apart
+(:func:`tool_distance_rules`, thesis 5.1.2).
 """
 
 from __future__ import annotations
@@ -24,14 +26,15 @@ from linkcal.calibration.pose_errors import pose_error_components, pose_error_rm
 from linkcal.kinematics.chain import Chain
 from linkcal.measurement.logs import ENCODER_FILE, TRACKER_FILE, read_tracker_log
 from linkcal.measurement.pipeline import prepare_poses_from_logs
+from linkcal.measurement.logs import OK
 from linkcal.measurement.tracker import (distance_to_line, fit_line, fit_rms, markers_from_tool2world,
-                                         tool2world_from_markers)
+                                         static_position_rms, tool2world_from_markers, tool_distances)
 from linkcal.thesis import campaign as twin
 from linkcal.thesis.models import DATA_DIR
 
 __all__ = ["CampaignFolder", "open_campaign", "error_sources", "ALL_BUT_LINKAGE", "LINKAGE_SOURCES",
            "budget_cases", "kept_rms", "error_budget", "TOOL_FITS", "tool_fit_noise", "true_markers",
-           "lines_folder", "straight_lines", "line_distances"]
+           "lines_folder", "straight_lines", "line_distances", "tool_distance_rules", "static_noise"]
 
 #: the row of the budget with the sources of the thesis's simulation (7.3) and the twin's other
 #: measurement errors: everything but the linkage's own errors
@@ -218,3 +221,32 @@ def line_distances(lines: dict[str, pd.DataFrame]) -> pd.DataFrame:
                           "mean distance (mm)": line["distance"].mean() * 1e3,
                           "largest distance (mm)": line["distance"].max() * 1e3}
                          for axis, line in lines.items()])
+
+
+def tool_distance_rules(tools: dict[str, np.ndarray], minimum_spacing_mm: float,
+                        minimum_difference_mm: float) -> pd.DataFrame:
+    """The tracker's rules for telling tools apart (thesis 5.1.2), per tool: its markers' mutual
+    distances (mm), the smallest of them and the smallest difference between two of them, and
+    whether the smallest distance is at least ``minimum_spacing_mm`` and the smallest difference
+    at least ``minimum_difference_mm``. ``tools`` maps a name to its markers ``(M, 3)``, metres."""
+    rows = []
+    for name, markers in tools.items():
+        distances = np.sort(tool_distances(markers)) * 1e3
+        rows.append({"tool": name,
+                     "marker distances (mm)": ", ".join(f"{d:.1f}" for d in distances),
+                     "smallest distance (mm)": distances.min(),
+                     "smallest difference (mm)": np.diff(distances).min(),
+                     "rules met": bool(distances.min() >= minimum_spacing_mm
+                                       and np.diff(distances).min() >= minimum_difference_mm)})
+    return pd.DataFrame(rows)
+
+
+def static_noise(sets, recording) -> dict[str, float]:
+    """The static position RMS (m) of the reference tool, which stands still throughout, in the
+    tracker log of each set folder (thesis 5.1.3), by set name; ``recording`` names the tools."""
+    noise = {}
+    for folder in sets:
+        log = read_tracker_log(Path(folder) / TRACKER_FILE, tools=recording.tools)
+        rows = (log.tool == recording.reference_tool) & (log.status == OK)
+        noise[Path(folder).name] = static_position_rms(log.translation[rows])
+    return noise
