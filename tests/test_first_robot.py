@@ -402,3 +402,50 @@ def test_the_written_chain_file_reproduces_the_calibrated_robot(capsys, tmp_path
     again = stage_rms(written, read_poses(other, written), written.parameters.nominal)
     assert again["distance_mm"] == pytest.approx(report["rms"]["verification"]["distance_mm"], rel=1e-6)
     assert again["angle_deg"] == pytest.approx(report["rms"]["verification"]["angle_deg"], rel=1e-6)
+
+
+@pytest.fixture(scope="module")
+def imported_offsets(tmp_path_factory):
+    """The chain files ``import-urdf --parameters joint-offsets`` writes: frames plus one offset per joint."""
+    folder = tmp_path_factory.mktemp("urdf-offsets")
+    out = {}
+    for name, (urdf, base, tip) in ROBOTS.items():
+        path = folder / f"{name}.yaml"
+        assert main(["import-urdf", str(URDF / urdf), "--base", base, "--tip", tip, "--parameters",
+                     "joint-offsets", "--out", str(path)]) == 0
+        out[name] = path
+    return out
+
+
+@pytest.mark.parametrize("robot, seed, measurement, tool_pitch",
+                         [("ur5", 11, "pose", np.pi / 2), ("ur5", 12, "position", None),
+                          ("panda", 13, "pose", -np.pi / 2), ("panda", 14, "position", None)])
+def test_joint_offset_level_fits_frames_and_offsets_within_three_sigma(capsys, tmp_path, imported_offsets,
+                                                                         robot, seed, measurement, tool_pitch):
+    """The most common industrial calibration: the truth differs from the URDF by the frames and the
+    encoder offsets only (the synthetic campaign's truth), so every identifiable offset must come back
+    within 3 standard deviations, with no other parameter free and the file's held set kept."""
+    chain = load_chain(imported_offsets[robot])
+    rng = np.random.default_rng(seed)
+    truth = tracker_truth(chain, rng, tool_pitch=tool_pitch)
+    calibration, _ = measure_tracker(chain, truth, rng, 40, measurement)
+    verification, _ = measure_tracker(chain, truth, rng, 40, measurement)
+    table = write_poses(tmp_path / "table.csv", calibration, chain)
+    other = write_poses(tmp_path / "other.csv", verification, chain)
+    code, out, err = cli(capsys, "calibrate", "--chain", imported_offsets[robot], "--poses", table,
+                         "--verify", other, "--held", "auto", "--json")
+    assert code == 0, err
+    report = strict_json(out)
+    offsets = dict(zip(chain.joint_offset_parameters(), np.degrees(truth.joint_offsets)))
+    assert len(offsets) == chain.n_joints
+    frames = {n for n in chain.parameters.names if n.startswith(("world_", "tool_"))}
+    fitted = {p["name"]: p for p in report["parameters"]}
+    assert set(fitted) <= set(offsets) | frames
+    file_held = {n for n, held in zip(chain.parameters.names, chain.parameters.held) if held}
+    assert file_held <= set(report["held_constant"]) and not file_held & set(fitted)
+    identified = [n for n in offsets if n in fitted]
+    assert len(identified) >= chain.n_joints - 2  # the base's and the flange's turn go to the frames
+    for name in identified:
+        parameter = fitted[name]
+        assert parameter["unit"] == "deg" and not parameter["at_bound"]
+        assert abs(parameter["updated"] - offsets[name]) < 3 * parameter["std"], (name, parameter, offsets[name])
