@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from linkcal.kinematics.chain import LINK_KEYS, POSE6_KEYS, Chain, LinkRow, Term
+from linkcal.errors import InputError
 from linkcal.files import write_text_atomic
 from linkcal.kinematics.units import ANGLE, LENGTH
 
@@ -27,7 +28,7 @@ _POSE6_KINDS = {"x": LENGTH, "y": LENGTH, "z": LENGTH, "rz": ANGLE, "ry": ANGLE,
 
 def _number(value_si: float, kind: str) -> str:
     """A bare number in the file's units (mm, deg); ``-0`` is written as ``0``."""
-    display = value_si * 1e3 if kind == LENGTH else math.degrees(value_si)
+    display = float(value_si) * 1e3 if kind == LENGTH else math.degrees(value_si)  # inf past a double: refused on read-back
     text = f"{display:.15g}"
     return "0" if text in ("0", "-0") else text
 
@@ -165,5 +166,21 @@ def write_chain(chain: Chain, path, values=None, **options) -> Path:
     -------
     Path
         The file written; :func:`linkcal.load_chain` reads it back to the same chain.
+
+    Raises
+    ------
+    InputError
+        When the chain reader would refuse the text (a value or bound beyond what a chain file
+        holds, e.g. a bound of 1e308 m or a length above 100 m), before anything is written: no
+        command writes a chain file that another refuses.
     """
-    return write_text_atomic(path, chain_text(chain, values, **options))
+    from linkcal.kinematics.chainfile import chain_from_text
+
+    text = chain_text(chain, values, **options)
+    try:  # the reader is the one definition of what a chain file may hold
+        chain_from_text(text, source=str(path))
+    except InputError as exc:
+        where = f" [{exc.where}]" if exc.where else ""
+        raise InputError(f"not written: the chain file's reader would refuse it (line {exc.line}{where}: "
+                         f"{exc.message})", str(path)) from None
+    return write_text_atomic(path, text)
