@@ -20,7 +20,7 @@ from linkcal.errors import InputError
 from linkcal.files import write_text_atomic
 from linkcal.kinematics.units import ANGLE, LENGTH
 
-__all__ = ["chain_text", "write_chain"]
+__all__ = ["chain_text", "checked_chain_text", "write_chain"]
 
 _LINK_KINDS = {"theta": ANGLE, "d": LENGTH, "a": LENGTH, "alpha": ANGLE, "beta": ANGLE}
 _POSE6_KINDS = {"x": LENGTH, "y": LENGTH, "z": LENGTH, "rz": ANGLE, "ry": ANGLE, "rx": ANGLE}
@@ -147,6 +147,24 @@ def chain_text(chain: Chain, values=None, name: str | None = None, title: str | 
     return "\n".join(lines) + "\n"
 
 
+def checked_chain_text(chain: Chain, values=None, source: str = "<chain>", **options) -> str:
+    """:func:`chain_text`, refused (:class:`InputError` naming ``source``, the file to be written) when the
+    chain reader would refuse it: a value or bound beyond what a chain file holds, e.g. a bound of
+    1e308 m (1e311 mm, past a double) or a length above 100 m. Every chain file linkcal writes is
+    made here, so that no command writes a chain file that another refuses.
+    """
+    from linkcal.kinematics.chainfile import chain_from_text
+
+    text = chain_text(chain, values, **options)
+    try:  # the reader is the one definition of what a chain file may hold
+        chain_from_text(text, source=source)
+    except InputError as exc:
+        where = f" [{exc.where}]" if exc.where else ""
+        raise InputError(f"not written: the chain file's reader would refuse it (line {exc.line}{where}: "
+                         f"{exc.message})", source) from None
+    return text
+
+
 def write_chain(chain: Chain, path, values=None, **options) -> Path:
     """Write ``chain`` as a chain file, atomically (a calibrated chain is written this way).
 
@@ -170,17 +188,7 @@ def write_chain(chain: Chain, path, values=None, **options) -> Path:
     Raises
     ------
     InputError
-        When the chain reader would refuse the text (a value or bound beyond what a chain file
-        holds, e.g. a bound of 1e308 m or a length above 100 m), before anything is written: no
-        command writes a chain file that another refuses.
+        Before anything is written, when the chain reader would refuse the file
+        (:func:`checked_chain_text`).
     """
-    from linkcal.kinematics.chainfile import chain_from_text
-
-    text = chain_text(chain, values, **options)
-    try:  # the reader is the one definition of what a chain file may hold
-        chain_from_text(text, source=str(path))
-    except InputError as exc:
-        where = f" [{exc.where}]" if exc.where else ""
-        raise InputError(f"not written: the chain file's reader would refuse it (line {exc.line}{where}: "
-                         f"{exc.message})", str(path)) from None
-    return write_text_atomic(path, text)
+    return write_text_atomic(path, checked_chain_text(chain, values, source=str(path), **options))

@@ -50,7 +50,7 @@ from scipy.spatial.transform import Rotation
 
 from linkcal import __version__
 from linkcal.kinematics.chain import Chain
-from linkcal.kinematics.chainwriter import chain_text
+from linkcal.kinematics.chainwriter import checked_chain_text
 from linkcal.measurement.encoders import counts_from_angles
 from linkcal.thesis.models import COUNTS_PER_REVOLUTION, ENCODER_JOINTS as JOINTS, load_model
 from linkcal.errors import InputError
@@ -1141,8 +1141,9 @@ def _write_campaign_files(campaign: Campaign, out: Path, command: str) -> list[P
                       f"truth: nominal {'+' if d >= 0 else '-'} {abs(np.degrees(d)):.4g} deg")
                for name, kind, d in zip(chain.parameters.names, kinds, deviations) if d != 0}
     chain = dataclasses.replace(chain, joint_limits=motion_limits(config.motion))
-    truth = chain_text(chain, campaign.true_values, name="twin-truth", title="True linkage of the digital twin",
-                       sources=sources, header=_truth_header(command, campaign.seed))
+    truth = checked_chain_text(chain, campaign.true_values, source=TRUTH_FILE, name="twin-truth",
+                               title="True linkage of the digital twin", sources=sources,
+                               header=_truth_header(command, campaign.seed))
     for recording in campaign.sets:
         folder = out / recording.name
         written.append(write_encoder_log(folder / ENCODER_FILE, recording.encoder_timestamp,
