@@ -3,8 +3,10 @@
 Every file linkcal writes (``--out`` chain files and URDFs, batch results,
 chapter records, the scorecard's tables and figure) goes through
 :func:`write_bytes_atomic`: it is written under a temporary name in the same
-folder, flushed to disk and moved into place with :func:`os.replace`, which is
-atomic on POSIX: after a crash, a full disk or Ctrl-C the file is either the old
+folder, flushed to disk and moved into place by :func:`move_into_place` (with
+:func:`os.replace`), which is atomic on POSIX; a file another program wrote under
+a temporary name (papermill's executed notebook of a batch run) is moved into
+place by the same function: after a crash, a full disk or Ctrl-C the file is either the old
 one or the new one. Only a regular file (or a symbolic link to one, which is
 kept and written through) is ever replaced: a device node, FIFO, socket or
 folder at the target is refused, since renaming over ``/dev/null`` would delete
@@ -23,7 +25,7 @@ from pathlib import Path
 
 from linkcal.errors import InputError
 
-__all__ = ["file_kind", "check_output", "write_bytes_atomic", "write_text_atomic", "write_json_atomic", "json_scalar"]
+__all__ = ["file_kind", "check_output", "move_into_place", "write_bytes_atomic", "write_text_atomic", "write_json_atomic", "json_scalar"]
 
 _KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
           (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISSOCK, "a socket"))
@@ -102,6 +104,32 @@ def check_output(path, inputs=(), flag: str | None = None) -> Path:
     return path
 
 
+def _replace(temporary: Path, target: Path, source: str) -> None:
+    """Flush ``temporary`` to disk and rename it over ``target`` (resolved), which must be nothing or a
+    regular file; the one place a file of linkcal's is moved into place."""
+    with open(temporary, "rb+") as stream:
+        os.fsync(stream.fileno())
+    _existing_target(target, source)  # nothing but a regular file appeared meanwhile
+    os.replace(temporary, target)
+
+
+def move_into_place(written, path) -> Path:
+    """Move the complete file ``written`` (in ``path``'s folder, so on the same file system) to ``path``
+    atomically, with :func:`write_bytes_atomic`'s guarantees; return ``path``.
+
+    The file is flushed to disk first; a symbolic link at ``path`` to a regular file stays a link.
+    A target that is not a regular file is refused, and a failed move is a one-line
+    :class:`InputError`; either way ``path`` is as it was and ``written`` is left where it is.
+    """
+    path = Path(path)
+    try:
+        _replace(Path(written), Path(os.path.realpath(path)), str(path))
+    except OSError as exc:
+        raise InputError(f"cannot move {written} to {path}: {exc.strerror or exc}; any earlier file there is "
+                         "unchanged", str(path)) from None
+    return path
+
+
 def write_bytes_atomic(path, data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically, creating its folder if needed; return ``path``.
 
@@ -122,10 +150,7 @@ def write_bytes_atomic(path, data: bytes) -> Path:
                              0o666 if old is None else stat.S_IMODE(old.st_mode))
         with open(descriptor, "wb") as stream:
             stream.write(data)
-            stream.flush()
-            os.fsync(stream.fileno())
-        _existing_target(target, source)  # nothing but a regular file appeared meanwhile
-        os.replace(temporary, target)
+        _replace(temporary, target, source)
     except OSError as exc:
         raise InputError(f"cannot write {path}: {exc.strerror or exc}; any earlier file there is unchanged",
                          source) from None

@@ -424,3 +424,57 @@ def test_select_on_varied_poses_of_an_identifiable_chain_gives_no_warning(tmp_pa
                      "elimination", "--json"]) == 0
         captured = capsys.readouterr()
         assert bool(json.loads(captured.out)["warnings"]) == warned == ("warning" in captured.err)
+
+
+# ------------------------------------------------------------------ one move-into-place for every file
+@pytest.mark.parametrize("make", [_null_device, _fifo, _folder, _link_to_device])
+def test_move_into_place_refuses_what_is_not_a_regular_file_and_keeps_both(tmp_path, make):
+    from linkcal.files import move_into_place
+
+    written = tmp_path / "notebook.running.ipynb"
+    written.write_text("{}\n")
+    target = make(tmp_path / "notebook.ipynb")
+    before = os.stat(target)
+    with pytest.raises(InputError, match="replaces regular files only"):
+        move_into_place(written, target)
+    assert os.stat(target).st_mode == before.st_mode and os.stat(target).st_ino == before.st_ino
+    assert written.read_text() == "{}\n"
+
+
+def test_move_into_place_replaces_a_regular_file_and_writes_through_a_link(tmp_path):
+    from linkcal.files import move_into_place
+
+    real = tmp_path / "real.ipynb"
+    real.write_text("old\n")
+    link = tmp_path / "notebook.ipynb"
+    link.symlink_to(real)
+    written = tmp_path / "running.ipynb"
+    written.write_text("new\n")
+    assert move_into_place(written, link) == link
+    assert link.is_symlink() and real.read_text() == "new\n" and not written.exists()
+
+
+def test_a_failed_move_is_one_line_and_keeps_the_old_file(tmp_path, monkeypatch):
+    from linkcal.files import move_into_place
+
+    target = tmp_path / "notebook.ipynb"
+    target.write_text("old\n")
+    written = tmp_path / "running.ipynb"
+    written.write_text("new\n")
+    monkeypatch.setattr(os, "replace", _fail_with(OSError(errno.EXDEV, os.strerror(errno.EXDEV))))
+    with pytest.raises(InputError, match="unchanged") as caught:
+        move_into_place(written, target)
+    assert "\n" not in str(caught.value) and target.read_text() == "old\n" and written.read_text() == "new\n"
+
+
+def test_files_are_moved_into_place_only_by_linkcal_files():
+    """One implementation of the atomic move (issue 25): no module but linkcal/files.py renames a file;
+    the campaign's staging folder is renamed as a whole (a folder, which the file writer refuses)."""
+    import re
+
+    renames = re.compile(r"\bos\.(replace|rename)\(")
+    found = {str(path.relative_to(HERE.parent)) for path in (HERE.parent / "linkcal").rglob("*.py")
+             if renames.search(path.read_text(encoding="utf-8"))}
+    assert found == {"linkcal/files.py", "linkcal/thesis/campaign.py"}
+    campaign = (HERE.parent / "linkcal" / "thesis" / "campaign.py").read_text(encoding="utf-8")
+    assert set(re.findall(r"os\.replace\((\w+), (\w+)\)", campaign)) <= {("final", "previous"), ("staging", "final")}

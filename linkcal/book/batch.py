@@ -40,7 +40,7 @@ digits of the SHA-1 of all the run's parameters, fixed ones included (so a
 changed fixed value makes new runs), e.g. ``planar_noise=0.1,seed=2-1f0c3a9e``.
 
 Nothing is lost. Every file is written to a temporary name in its folder and
-moved into place (:func:`os.replace`), and ``results.json`` is written last:
+moved into place (:func:`linkcal.files.move_into_place`), and ``results.json`` is written last:
 a run is complete exactly when its folder holds a valid ``results.json``.
 After an interruption (Ctrl-C, SIGTERM, a killed process or machine) the same
 command skips complete runs and re-runs the others from scratch. A failing run
@@ -81,7 +81,7 @@ import yaml
 
 from linkcal.errors import InputError, LinkcalError
 from linkcal.yamlinput import StrictLoader, read_text, yaml_error
-from linkcal.files import write_json_atomic, write_text_atomic
+from linkcal.files import move_into_place, write_json_atomic, write_text_atomic
 from linkcal.book.notebooks import (_PR_SET_PDEATHSIG, RESULTS_ENV, ROOT, _prctl, chapter_parameters,
                                     check_parameter_values, execute_chapter, logging_kernel_manager)
 
@@ -440,7 +440,7 @@ def execute_run(task: RunTask, on_kernel_start=None) -> dict:
     seconds = time.perf_counter() - clock
     running = folder / RUNNING_NOTEBOOK
     if running.exists():
-        os.replace(running, folder / NOTEBOOK_FILE)
+        move_into_place(running, folder / NOTEBOOK_FILE)
     try:
         results = json.loads(recorded.read_text(encoding="utf-8"))
     except FileNotFoundError:
