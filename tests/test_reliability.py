@@ -478,3 +478,167 @@ def test_files_are_moved_into_place_only_by_linkcal_files():
     assert found == {"linkcal/files.py", "linkcal/thesis/campaign.py"}
     campaign = (HERE.parent / "linkcal" / "thesis" / "campaign.py").read_text(encoding="utf-8")
     assert set(re.findall(r"os\.replace\((\w+), (\w+)\)", campaign)) <= {("final", "previous"), ("staging", "final")}
+
+
+# ------------------------------------------------------------------ long chains: estimated, bounded, progress
+def long_chain_urdf(n_joints: int) -> str:
+    """A serial URDF of ``n_joints`` revolute joints, axes alternating y and z, every origin tilted."""
+    links = "".join(f'<link name="l{i}"/>' for i in range(n_joints + 1))
+    joints = "".join(
+        f'<joint name="j{i}" type="revolute"><parent link="l{i}"/><child link="l{i + 1}"/>'
+        f'<origin xyz="0.01 0 0.02" rpy="0 {0.3 if i % 2 else -0.3} 0.1"/>'
+        f'<axis xyz="{"0 0 1" if i % 2 else "0 1 0"}"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+        for i in range(n_joints))
+    return f'<?xml version="1.0"?>\n<robot name="long">{links}{joints}</robot>\n'
+
+
+def _import_long(tmp_path, n_joints: int, *options) -> tuple[int, Path]:
+    urdf = tmp_path / f"chain{n_joints}.urdf"
+    urdf.write_text(long_chain_urdf(n_joints))
+    out = tmp_path / "chain.yaml"
+    return main(["import-urdf", str(urdf), "--base", "l0", "--tip", f"l{n_joints}", "--out", str(out),
+                 *options]), out
+
+
+def test_a_300_joint_import_is_refused_at_once_with_its_estimate_and_the_option_that_lifts_it(tmp_path, capsys):
+    """Issue 25: a 300-joint chain (1812 parameters) ran past 5 minutes with no word; the report's ranks
+    cost about n^3 (measured here: an estimate of 2070 GFLOP took 90 s with the limit lifted)."""
+    code, out = _import_long(tmp_path, 300)
+    assert code == 2 and not out.exists()
+    err = _one_error_line(capsys)
+    assert "1812 parameters" in err and "GFLOP" in err and "--max-gflop" in err and "--poses" in err
+
+
+def test_the_work_estimate_grows_with_the_cube_of_the_parameters_and_bounds_a_small_arm_low(tmp_path):
+    from linkcal.identification.identifiability import report_work_flops
+    from linkcal.kinematics.chainfile import load_chain
+    from linkcal.kinematics.urdf import chain_from_urdf
+
+    arm = load_chain(PUMA)
+    assert report_work_flops(arm, 120) < 1e9  # a 6-joint arm: far below any limit
+    estimates = {}
+    for n in (50, 100):
+        path = tmp_path / f"long{n}.urdf"
+        path.write_text(long_chain_urdf(n))
+        estimates[n] = report_work_flops(chain_from_urdf(path, "l0", f"l{n}"), 1000, removal=False)
+    assert 6 < estimates[100] / estimates[50] < 10  # about 2^3: more rows than parameters, cubic
+
+
+def test_a_long_chain_on_too_few_poses_warns_that_the_rank_is_bounded_by_the_rows(tmp_path, capsys):
+    code, out = _import_long(tmp_path, 12, "--poses", "10")  # 12 x 6 + 12 = 84 parameters, 60 rows
+    assert code == 0 and out.exists()
+    err = capsys.readouterr().err
+    assert err.startswith("warning: 10 poses give 60 full-pose rows for 84 parameters") and "--poses 14 or" in err
+
+
+def _reference_held(matrix, names, rtol=1e-9):
+    """The held-set search as the thesis states it: every column in order, one rank each on the whole matrix."""
+    from linkcal.identification import identifiability as ident
+
+    matrix = matrix / np.linalg.norm(matrix, axis=0)
+    members = {n for group in ident.dependent_groups(matrix, names, rtol) for n in group}
+    reverse = list(reversed(range(matrix.shape[1])))
+    order = [j for j in reverse if names[j] not in members] + [j for j in reverse if names[j] in members]
+    kept = []
+    for j in order:
+        if np.linalg.matrix_rank(matrix[:, kept + [j]], tol=rtol * np.linalg.norm(matrix[:, kept + [j]], 2)) \
+                == len(kept) + 1:
+            kept.append(j)
+    return [n for j, n in enumerate(names) if j not in kept]
+
+
+@pytest.mark.parametrize("n_joints, n_poses", [(6, 200), (12, 8)])  # more rows than columns; fewer
+def test_the_compressed_removal_test_and_held_set_equal_the_thesis_procedure(tmp_path, n_joints, n_poses):
+    """The removal test and the held set run their ranks on Σ Vᵀ (square) and stop at full rank: the
+    same answers as one rank per column of the whole Jacobian (numpy's matrix_rank, independently)."""
+    from linkcal.identification import identifiability as ident
+    from linkcal.identification import jacobians
+    from linkcal.kinematics.urdf import chain_from_urdf
+
+    path = tmp_path / "long.urdf"
+    path.write_text(long_chain_urdf(n_joints))
+    chain = chain_from_urdf(path, "l0", f"l{n_joints}")
+    q = chain.random_configurations(np.random.default_rng(5), n_poses)
+    matrix = jacobians.stack(ident.measurement_blocks(chain, q))
+    names = list(chain.parameters.names)
+    full = np.linalg.matrix_rank(matrix, tol=1e-9 * np.linalg.norm(matrix, 2))
+    expected_removal = {n: np.linalg.matrix_rank(np.delete(matrix, j, axis=1),
+                                                 tol=1e-9 * np.linalg.norm(np.delete(matrix, j, axis=1), 2)) == full
+                        for j, n in enumerate(names)}
+    assert ident.removal_test(matrix, names) == expected_removal
+    assert ident.propose_held(matrix, names) == _reference_held(matrix, names)
+
+
+def test_relations_keep_their_values_with_the_vectorised_elimination():
+    """The row operations of the reduced row echelon form are done on all rows at once: the same
+    products and differences as a loop over the rows, so the same relations to the last bit."""
+    from linkcal.identification import identifiability as ident
+
+    def looped(rows, tolerance=1e-8):  # the elimination written row by row, as before
+        a = np.array(rows, dtype=float)
+        pivot = 0
+        for column in range(a.shape[1]):
+            if pivot == a.shape[0]:
+                break
+            best = pivot + int(np.argmax(np.abs(a[pivot:, column])))
+            if abs(a[best, column]) < tolerance:
+                continue
+            a[[pivot, best]] = a[[best, pivot]]
+            a[pivot] /= a[pivot, column]
+            for other in range(a.shape[0]):
+                if other != pivot:
+                    a[other] -= a[other, column] * a[pivot]
+            pivot += 1
+        a[np.abs(a) < tolerance] = 0.0
+        return a
+
+    rows = np.random.default_rng(2).normal(size=(7, 15))
+    rows[:, 3] = 0.0
+    assert np.array_equal(ident._reduced_row_echelon(rows), looped(rows))
+
+
+def test_long_loops_show_a_progress_bar_on_stderr_when_asked_and_none_by_default(capsys):
+    from linkcal.identification import identifiability as ident
+    from linkcal.progress import progress_bar, progress_enabled
+
+    matrix = np.random.default_rng(1).normal(size=(30, 6))
+    ident.removal_test(matrix, list("abcdef"), progress=True)
+    assert list(progress_bar(range(3), description="work", progress=True, delay=0.0)) == [0, 1, 2]
+    out, err = capsys.readouterr()
+    assert out == "" and "work:" in err and "/3" in err and "removal test" not in err  # work under a second: no bar
+    assert progress_enabled() is False  # not a terminal, and under pytest
+    ident.removal_test(matrix, list("abcdef"))
+    assert capsys.readouterr().err == ""
+
+
+_SLOW_RANKS = """
+import linkcal.identification.identifiability as target
+_rank = target.numerical_rank
+calls = []
+def numerical_rank(*args, **kwargs):  # each rank of the removal test as slow as a long chain's (0.1 s)
+    calls.append(1)
+    if len(calls) == 3:
+        print("ready", flush=True)
+    time.sleep(0.1)
+    return _rank(*args, **kwargs)
+target.numerical_rank = numerical_rank
+"""
+
+
+def test_ctrl_c_in_the_reports_loop_of_ranks_is_one_line_exit_130(tmp_path):
+    """The removal test and the held-set search are Python loops of ranks: Ctrl-C is answered after the
+    current one (here 0.1 s), with one line and exit 130, and no output file."""
+    import signal
+
+    out = tmp_path / "arm.yaml"
+    process = subprocess.Popen([sys.executable, "-c", _LAUNCHER.format(patch=_SLOW_RANKS), "import-urdf", str(UR5),
+                                "--base", "base_link", "--tip", "tool0", "--out", str(out)],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               env=os.environ | {"PYTHONPATH": str(HERE.parent)})
+    try:
+        assert process.stdout.readline() == "ready\n"
+        process.send_signal(signal.SIGINT)
+        _, err = process.communicate(timeout=60)
+    finally:
+        process.kill()
+    assert process.returncode == 130 and err == "linkcal: interrupted (Ctrl-C)\n" and not out.exists()

@@ -82,6 +82,7 @@ import yaml
 from linkcal.errors import InputError, LinkcalError
 from linkcal.yamlinput import StrictLoader, read_text, yaml_error
 from linkcal.files import move_into_place, write_json_atomic, write_text_atomic
+from linkcal.progress import progress_bar
 from linkcal.book.notebooks import (_PR_SET_PDEATHSIG, RESULTS_ENV, ROOT, _prctl, chapter_parameters,
                                     check_parameter_values, execute_chapter, logging_kernel_manager)
 
@@ -759,11 +760,7 @@ def _run_dask(tasks, address: str, on_done, on_lost) -> None:
 
 
 def _progress_bar(total: int, name: str, enabled: bool | None):
-    from tqdm import tqdm
-
-    if enabled is None:
-        enabled = sys.stderr.isatty()
-    return tqdm(total=total, desc=name, unit="run", disable=not enabled, file=sys.stderr, dynamic_ncols=True)
+    return progress_bar(total=total, description=name, progress=enabled, leave=True, delay=0.0, unit="run")
 
 
 def run_batch(spec: BatchSpec, runs_dir="runs", workers: int | None = None, retry_failed: bool = False,

@@ -22,7 +22,8 @@ from linkcal.kinematics.units import ANGLE, NUMBER_PATTERN, PLAUSIBLE, TO_SI
 __all__ = ["LinkcalParser", "parse_number", "plausible_number", "printable_name", "finite_float", "positive_float",
            "non_negative_float", "float_range", "positive_int", "non_negative_int", "int_range", "add_chain_arguments",
            "chain_from_args", "add_poses_argument", "poses_from_args", "add_measurement_argument",
-           "measurement_for", "check_limit", "REPORT_MEMORY_LIMIT_MB"]
+           "measurement_for", "check_limit", "add_report_limits", "check_report_limits", "REPORT_MEMORY_LIMIT_MB",
+           "REPORT_WORK_LIMIT_GFLOP"]
 
 #: the command line's number grammar: the one of tables and chain files (ASCII digits only)
 NUMBER = re.compile(NUMBER_PATTERN)
@@ -141,6 +142,32 @@ non_negative_int = int_range(0)
 
 #: default ``--memory-limit-mb`` of the identifiability report (``rank``, ``import-urdf``)
 REPORT_MEMORY_LIMIT_MB = 2000.0
+#: default ``--max-gflop`` of the identifiability report (an upper estimate, report_work_flops): under a
+#: minute on one core of the README's 2-core machine, where an estimate of 198 GFLOP (a 100-joint chain)
+#: took 9 s and one of 2070 GFLOP (300 joints) 90 s; a 6-joint arm on 120 poses is under 1 GFLOP
+REPORT_WORK_LIMIT_GFLOP = 1000.0
+
+
+def add_report_limits(parser) -> None:
+    """``--memory-limit-mb`` and ``--max-gflop``: the identifiability report's limits (``rank``, ``import-urdf``)."""
+    parser.add_argument("--memory-limit-mb", type=positive_float, default=REPORT_MEMORY_LIMIT_MB, metavar="MB",
+                        help=f"refuse a report estimated to need more memory (default {REPORT_MEMORY_LIMIT_MB:g})")
+    parser.add_argument("--max-gflop", type=positive_float, default=REPORT_WORK_LIMIT_GFLOP, metavar="GFLOP",
+                        help="refuse a report estimated to need more work, in billions of floating-point "
+                             f"operations (an upper estimate; default {REPORT_WORK_LIMIT_GFLOP:g}, under a minute on "
+                             "one core; the work grows with the cube of the number of parameters)")
+
+
+def check_report_limits(chain, n_poses: int, args, source: str, method: str = "exact", measurement: str = "pose",
+                        removal: bool = True) -> None:
+    """Refuse an identifiability report over ``--memory-limit-mb`` or ``--max-gflop``, with the estimates."""
+    from linkcal.identification.identifiability import report_memory_bytes, report_work_flops
+
+    what = f"the identifiability report on {n_poses} poses of {len(chain.parameters)} parameters"
+    check_limit(report_memory_bytes(chain, n_poses, method, measurement) / 1e6, args.memory_limit_mb, what, "MB",
+                source, "--memory-limit-mb")
+    check_limit(report_work_flops(chain, n_poses, method, measurement, removal) / 1e9, args.max_gflop, what,
+                "GFLOP", source, "--max-gflop")
 
 
 def check_limit(estimate: float, limit: float, what: str, unit: str, source: str, lift: str) -> None:

@@ -20,9 +20,10 @@ from linkcal.cli import selection as selection_cli
 from linkcal.cli import batch as batch_cli
 from linkcal.cli import scorecard as scorecard_cli
 from linkcal.cli import urdf as urdf_cli
-from linkcal.cli.args import (REPORT_MEMORY_LIMIT_MB, LinkcalParser, add_chain_arguments, add_measurement_argument,
-                              add_poses_argument, chain_from_args, check_limit, float_range, measurement_for, plausible_number,
-                              int_range, poses_from_args, positive_float, positive_int, non_negative_int)
+from linkcal.cli.args import (LinkcalParser, add_chain_arguments, add_measurement_argument, add_poses_argument,
+                              add_report_limits, chain_from_args, check_report_limits, float_range, measurement_for,
+                              plausible_number, int_range, poses_from_args, positive_float, positive_int,
+                              non_negative_int)
 from linkcal.errors import InputError, LinkcalError
 from linkcal.kinematics.transforms import euler_zyx_from_transform
 from linkcal.kinematics.units import ANGLE, LENGTH
@@ -77,7 +78,7 @@ def _command_pose(args) -> int:
 
 
 def _command_rank(args) -> int:
-    from linkcal.identification.identifiability import identifiability_report, report_memory_bytes
+    from linkcal.identification.identifiability import identifiability_report
 
     chain = chain_from_args(args)
     poses = poses_from_args(args, chain)
@@ -86,9 +87,7 @@ def _command_rank(args) -> int:
         raise InputError(f"chain {chain.name!r} has no markers, which the points method needs (add them to the "
                          "chain file, or use exact, numeric or euler)", "--method")
     n_poses = args.samples if poses is None else len(poses)
-    check_limit(report_memory_bytes(chain, n_poses, args.method, measurement) / 1e6, args.memory_limit_mb,
-                f"the report on {n_poses} poses", "MB", "--samples" if poses is None else "--poses",
-                "--memory-limit-mb")
+    check_report_limits(chain, n_poses, args, "--samples" if poses is None else "--poses", args.method, measurement)
     report = identifiability_report(chain, method=args.method, n_poses=args.samples, seed=args.seed,
                                     q=None if poses is None else poses.q, length_scale=args.length_scale,
                                     rtol="auto" if args.rtol is None else args.rtol, step=args.step,
@@ -182,8 +181,7 @@ def build_parser() -> argparse.ArgumentParser:
     rank.add_argument("--step", type=float_range(0.0, 0.1, low_open=True), default=None,
                       help="finite-difference step of --method numeric, SI units (default eps^(1/3), "
                            "about 6e-6, with a central difference)")
-    rank.add_argument("--memory-limit-mb", type=positive_float, default=REPORT_MEMORY_LIMIT_MB, metavar="MB",
-                      help=f"refuse a report estimated to need more memory (default {REPORT_MEMORY_LIMIT_MB:g})")
+    add_report_limits(rank)
     rank.add_argument("--json", action="store_true",
                       help='one JSON object with "n_parameters", "rank", "rank_J", "rank_JtJ", '
                            '"dependent_groups", "held_constant", "singular_values", "rtol", "step", '

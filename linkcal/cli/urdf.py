@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from linkcal.cli.args import check_limit, float_range, non_negative_int, plausible_number, printable_name
+from linkcal.cli.args import check_report_limits, float_range, non_negative_int, plausible_number, printable_name
 from linkcal.errors import InputError
 from linkcal.files import check_output
 from linkcal.kinematics.units import ANGLE, LENGTH, PLAUSIBLE, TO_SI
@@ -36,7 +36,7 @@ _ROWS = {"pose": "full-pose rows", "position": "position rows"}
 
 
 def _command_import(args) -> int:
-    from linkcal.identification.identifiability import identifiability_report, report_memory_bytes
+    from linkcal.identification.identifiability import MEASUREMENT_ROWS, identifiability_report
     from linkcal.kinematics.chainwriter import write_chain
     from linkcal.kinematics.urdf import chain_from_urdf
 
@@ -48,9 +48,16 @@ def _command_import(args) -> int:
         world[3:] = np.radians(world[3:])
     chain = chain_from_urdf(args.urdf, args.base, args.tip, parameters=args.parameters, world_to_base=world,
                             length_bound=args.length_bound_mm * 1e-3, angle_bound=np.radians(args.angle_bound_deg))
-    check_limit(report_memory_bytes(chain, args.poses) / 1e6, args.memory_limit_mb,
-                f"the identifiability report on {args.poses} poses", "MB", "--poses", "--memory-limit-mb")
-    report = identifiability_report(chain, n_poses=args.poses, seed=args.seed, measurement=args.measurement)
+    # the removal test's flags are not written: only the rank and the held set are
+    check_report_limits(chain, args.poses, args, "--poses", measurement=args.measurement, removal=False)
+    per_pose = MEASUREMENT_ROWS[args.measurement].stop
+    if args.poses * per_pose < len(chain.parameters):
+        print(f"warning: {args.poses} poses give {args.poses * per_pose} {_ROWS[args.measurement]} for "
+              f"{len(chain.parameters)} parameters, so the rank cannot exceed {args.poses * per_pose} and "
+              f"parameters that more poses would identify are held; give --poses "
+              f"{-(-len(chain.parameters) // per_pose)} or more", file=sys.stderr)
+    report = identifiability_report(chain, n_poses=args.poses, seed=args.seed, measurement=args.measurement,
+                                    removal=False)
     held = report.held_constant if args.hold == "proposed" else []
     chain = chain.with_held(held)
     rows = _ROWS[args.measurement]
@@ -122,7 +129,7 @@ def _command_export(args) -> int:
 
 def register(subparsers) -> None:
     """Add the ``import-urdf`` and ``export-urdf`` subcommands."""
-    from linkcal.cli.args import REPORT_MEMORY_LIMIT_MB, int_range, positive_float
+    from linkcal.cli.args import add_report_limits, int_range
     from linkcal.kinematics.urdf import EXPORT_DECIMALS, FRAME_MODES, MEASUREMENTS, OFFSET_MODES, PARAMETERISATIONS
 
     imp = subparsers.add_parser(
@@ -163,8 +170,7 @@ def register(subparsers) -> None:
     imp.add_argument("--poses", type=int_range(1), default=120, metavar="N",
                      help="random configurations of the identifiability report (default 120)")
     imp.add_argument("--seed", type=non_negative_int, default=0, help="seed of those configurations (default 0)")
-    imp.add_argument("--memory-limit-mb", type=positive_float, default=REPORT_MEMORY_LIMIT_MB, metavar="MB",
-                     help=f"refuse a report estimated to need more memory (default {REPORT_MEMORY_LIMIT_MB:g})")
+    add_report_limits(imp)
     imp.add_argument("--json", action="store_true", help="print one JSON object")
     imp.set_defaults(handler=_command_import)
 

@@ -17,9 +17,10 @@ import numpy as np
 from linkcal.errors import InputError
 from linkcal.identification import jacobians
 from linkcal.kinematics.chain import Chain
+from linkcal.progress import progress_bar
 
 __all__ = ["DEFAULT_RTOL", "DEFAULT_STEP", "DEFAULT_SCHEME", "MEASUREMENT_ROWS", "GROUP_THRESHOLD",
-           "finite_difference_rtol", "measurement_blocks", "report_memory_bytes", "numerical_rank", "null_space",
+           "finite_difference_rtol", "measurement_blocks", "report_memory_bytes", "report_work_flops", "numerical_rank", "null_space",
            "unidentified_groups", "dependent_relations", "dependent_groups", "removal_test", "propose_held", "IdentifiabilityReport",
            "identifiability_report", "method_ranks", "rank_versus_step", "serial_minimal_count"]
 
@@ -137,6 +138,33 @@ def report_memory_bytes(chain: Chain, n_poses: int, method: str = "exact", measu
     return int(4 * jacobian + transforms)
 
 
+def _singular_value_flops(rows: int, columns: int) -> float:
+    """Leading-order floating-point operations of the singular values of a ``rows × columns`` matrix
+    (the bidiagonalisation, ``4 m n²`` for ``m ≥ n``)."""
+    return 4.0 * max(rows, columns) * min(rows, columns) ** 2
+
+
+def report_work_flops(chain: Chain, n_poses: int, method: str = "exact", measurement: str = "pose",
+                      removal: bool = True) -> float:
+    """Estimated floating-point operations of :func:`identifiability_report` for ``n_poses`` poses.
+
+    The report's cost is its ranks: one per parameter in the removal test (unless not ``removal``) and
+    one per parameter in the held-set search (on columns up to the rank), each on at most as many
+    rows as parameters (:func:`_compressed`), plus a few decompositions of the whole Jacobian. An
+    upper estimate (the rank is taken as large as the rows allow); cubic in the number of
+    parameters, so a chain of 300 joints asks for thousands of GFLOP.
+    """
+    n = len(chain.parameters)
+    rows = n_poses * (9 if method == "points" else MEASUREMENT_ROWS[measurement].stop)
+    square = min(rows, n)  # rows after compression
+    rank = square
+    whole = 8 * _singular_value_flops(rows, n) + 8.0 * n ** 3  # ranks, groups and relations (full V), compression
+    held = sum(_singular_value_flops(square, i) for i in range(1, rank + 1)) \
+        + (n - rank) * _singular_value_flops(square, rank + 1)
+    removed = n * _singular_value_flops(square, n - 1) if removal else 0.0
+    return float(whole + held + removed)
+
+
 def _right_singular(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Singular values ``(n,)`` (zeros appended when there are fewer rows than columns) and the whole
     right factor ``Vᵀ`` ``(n, n)`` of an ``(m, n)`` matrix, in O(m·n) memory.
@@ -159,12 +187,13 @@ def null_space(matrix, rtol: float = DEFAULT_RTOL) -> np.ndarray:
     return vt[rank:].T
 
 
-def _reduced_row_echelon(rows: np.ndarray, tolerance: float = 1e-8) -> np.ndarray:
+def _reduced_row_echelon(rows: np.ndarray, tolerance: float = 1e-8, progress: bool | None = None) -> np.ndarray:
     """Reduced row echelon form with partial pivoting (rows span the same space)."""
     a = np.array(rows, dtype=float, copy=True)
     n_rows, n_cols = a.shape
     pivot_row = 0
-    for column in range(n_cols):
+    for column in progress_bar(range(n_cols), description="relations", progress=progress,
+                               unit="column"):
         if pivot_row == n_rows:
             break
         best = pivot_row + int(np.argmax(np.abs(a[pivot_row:, column])))
@@ -172,15 +201,18 @@ def _reduced_row_echelon(rows: np.ndarray, tolerance: float = 1e-8) -> np.ndarra
             continue
         a[[pivot_row, best]] = a[[best, pivot_row]]
         a[pivot_row] /= a[pivot_row, column]
-        for other in range(n_rows):
-            if other != pivot_row:
-                a[other] -= a[other, column] * a[pivot_row]
+        # every other row at once (the same products and differences as a loop over the rows: a
+        # null space of a thousand dimensions would take a million Python-level row operations)
+        factors = a[:, column].copy()
+        factors[pivot_row] = 0.0
+        a -= np.outer(factors, a[pivot_row])
         pivot_row += 1
     a[np.abs(a) < tolerance] = 0.0
     return a
 
 
-def dependent_relations(matrix, names, rtol: float = DEFAULT_RTOL, order=None) -> list[dict[str, float]]:
+def dependent_relations(matrix, names, rtol: float = DEFAULT_RTOL, order=None,
+                        progress: bool | None = None) -> list[dict[str, float]]:
     """Linear relations ``Σ c_j · column_j = 0`` between named columns.
 
     A sparse basis of the null space: the reduced row echelon form of the
@@ -204,7 +236,7 @@ def dependent_relations(matrix, names, rtol: float = DEFAULT_RTOL, order=None) -
     norms[norms == 0] = 1.0
     s, vt = _right_singular(matrix / norms)
     accuracy = s[rank] / s[rank - 1] if rank > 0 else 0.0
-    reduced = _reduced_row_echelon(vt[rank:][:, order], tolerance=max(1e-8, 1e3 * accuracy))
+    reduced = _reduced_row_echelon(vt[rank:][:, order], tolerance=max(1e-8, 1e3 * accuracy), progress=progress)
     relations = []
     for row in reduced:
         if not np.any(row):
@@ -217,12 +249,15 @@ def dependent_relations(matrix, names, rtol: float = DEFAULT_RTOL, order=None) -
 
 
 def dependent_groups(matrix, names, rtol: float = DEFAULT_RTOL,
-                     threshold: float = GROUP_THRESHOLD) -> list[list[str]]:
+                     threshold: float = GROUP_THRESHOLD, relations=None,
+                     progress: bool | None = None) -> list[list[str]]:
     """Parameters that are dependent on each other, as groups (in ``names`` order).
 
     Two parameters share a group when a relation of :func:`dependent_relations`
     involves both with coefficients of at least ``threshold`` (connected
-    components); parameters in no such relation appear in no group.
+    components); parameters in no such relation appear in no group. ``relations``:
+    :func:`dependent_relations` of the same arguments, when the caller has them already;
+    ``progress``: its progress bar otherwise (default: on a terminal).
     """
     names = list(names)
     parent = {n: n for n in names}
@@ -234,7 +269,9 @@ def dependent_groups(matrix, names, rtol: float = DEFAULT_RTOL,
         return x
 
     involved = set()
-    for relation in dependent_relations(matrix, names, rtol):
+    if relations is None:
+        relations = dependent_relations(matrix, names, rtol, progress=progress)
+    for relation in relations:
         members = [n for n, c in relation.items() if abs(c) >= threshold]
         involved.update(members)
         for other in members[1:]:
@@ -262,32 +299,55 @@ def unidentified_groups(chain: Chain, q, measurement: str = "pose", rtol: float 
     return dependent_groups(scaled, names, rtol) or [names]
 
 
-def removal_test(matrix, names, rtol: float = DEFAULT_RTOL) -> dict[str, bool]:
+def _compressed(matrix: np.ndarray, rtol: float | None) -> np.ndarray:
+    """``Σ Vᵀ`` of ``matrix = U Σ Vᵀ`` when it has more rows than columns, else ``matrix`` itself.
+
+    Every subset of its columns has the singular values of the same columns of ``matrix`` (``U`` has
+    orthonormal columns), so ranks of column subsets are unchanged, on at most as many rows as
+    columns: the removal test and the held-set search on 10,000 poses do their many ranks on a
+    square matrix. Not with ``rtol=None``, whose tolerance grows with the number of rows.
+    """
+    if rtol is None or matrix.shape[0] <= matrix.shape[1]:
+        return matrix
+    s, vt = _right_singular(matrix)
+    return s[:, None] * vt
+
+
+def removal_test(matrix, names, rtol: float = DEFAULT_RTOL, progress: bool | None = None) -> dict[str, bool]:
     """The thesis's systematic test (thesis 4.1): a parameter is dependent when
-    removing its column leaves the rank unchanged."""
-    matrix = np.asarray(matrix, dtype=float)
+    removing its column leaves the rank unchanged.
+
+    One rank per parameter (a progress bar on a terminal, :func:`linkcal.progress.progress_enabled`).
+    """
+    matrix = _compressed(np.asarray(matrix, dtype=float), rtol)
     full = numerical_rank(matrix, rtol)
-    return {name: numerical_rank(np.delete(matrix, j, axis=1), rtol) == full for j, name in enumerate(names)}
+    columns = progress_bar(range(len(names)), description="removal test", progress=progress, unit="parameter")
+    return {names[j]: numerical_rank(np.delete(matrix, j, axis=1), rtol) == full for j in columns}
 
 
-def propose_held(matrix, names, rtol: float = DEFAULT_RTOL, threshold: float = GROUP_THRESHOLD) -> list[str]:
+def propose_held(matrix, names, rtol: float = DEFAULT_RTOL, threshold: float = GROUP_THRESHOLD,
+                 progress: bool | None = None) -> list[str]:
     """A minimal set of parameters to hold constant, leaving full column rank.
 
     Columns are kept greedily while they add rank: first the parameters in
     no dependent group, then the group members from the last in the model to
     the first; the rest are held. So each group holds the parameters that
     come first in the model, which reproduces the thesis's choices (Y, Ry,
-    d1, a1; β0; L1; thesis 7.2).
+    d1, a1; β0; L1; thesis 7.2). One rank per parameter (a progress bar on a terminal).
     """
     matrix = np.asarray(matrix, dtype=float)
     norms = np.linalg.norm(matrix, axis=0)
     norms[norms == 0] = 1.0
     matrix = matrix / norms
-    members = {n for group in dependent_groups(matrix, names, rtol, threshold) for n in group}
+    members = {n for group in dependent_groups(matrix, names, rtol, threshold, progress=progress) for n in group}
+    matrix = _compressed(matrix, rtol)
     reverse = list(reversed(range(matrix.shape[1])))
     order = [j for j in reverse if names[j] not in members] + [j for j in reverse if names[j] in members]
+    rank = numerical_rank(matrix, rtol)
     kept: list[int] = []
-    for j in order:
+    for j in progress_bar(order, description="held set", progress=progress, unit="parameter"):
+        if len(kept) == rank:  # no column adds rank to a full-rank subset (a long chain on few poses)
+            break
         if numerical_rank(matrix[:, kept + [j]], rtol) == len(kept) + 1:
             kept.append(j)
     return [name for j, name in enumerate(names) if j not in kept]
@@ -319,7 +379,7 @@ class IdentifiabilityReport:
     dependent_groups: list[list[str]]
     relations: list[dict[str, float]]
     held_constant: list[str]
-    removal_test_dependent: list[str]
+    removal_test_dependent: list[str] | None
     model_held: list[str] = field(default_factory=list)
     model_held_full_rank: bool | None = None
     model_held_minimal: bool | None = None
@@ -339,7 +399,8 @@ class IdentifiabilityReport:
 def identifiability_report(chain: Chain, method: str = "exact", n_poses: int = 120, seed: int = 0,
                            rng: np.random.Generator | None = None, q=None, length_scale: float = 1.0,
                            rtol: float | None | str = "auto", step: float | None = None, p=None,
-                           measurement: str = "pose", scheme: str = DEFAULT_SCHEME) -> IdentifiabilityReport:
+                           measurement: str = "pose", scheme: str = DEFAULT_SCHEME, removal: bool = True,
+                           progress: bool | None = None) -> IdentifiabilityReport:
     """Identifiability of every parameter of ``chain`` from pose or position measurements (thesis 4.2).
 
     Checks whether the model file's held-constant set leaves a full-rank, minimal set.
@@ -371,6 +432,11 @@ def identifiability_report(chain: Chain, method: str = "exact", n_poses: int = 1
         ``"position"``: position-only data, three rows per pose (``measurement_blocks``).
     scheme : {"central", "forward"}
         Difference scheme of the ``numeric`` method; ``"forward"`` is the thesis's method 3.
+    removal : bool
+        Run the thesis's removal test (one rank per parameter); without it
+        ``removal_test_dependent`` is None. :func:`report_work_flops` estimates the work.
+    progress : bool, optional
+        Progress bars of the removal test and the held-set search (default: on a terminal).
 
     Returns
     -------
@@ -402,15 +468,16 @@ def identifiability_report(chain: Chain, method: str = "exact", n_poses: int = 1
     held_by_model = list(chain.parameters.held_names)
     free = ~chain.parameters.held
     free_rank = numerical_rank(matrix[:, free], rtol) if free.any() else 0
-    removal = removal_test(matrix, names, group_rtol)
+    removed = removal_test(matrix, names, group_rtol, progress) if removal else None
+    relations = dependent_relations(matrix, names, group_rtol, progress=progress)
     return IdentifiabilityReport(
         chain=chain.name, method=method, n_poses=int(np.shape(q)[0]), n_parameters=len(names),
         rank_J=rank, rank_JtJ=rank_normal, rtol=rtol, length_scale=length_scale,
         singular_values=np.linalg.svd(matrix, compute_uv=False).tolist(),
-        dependent_groups=dependent_groups(matrix, names, group_rtol),
-        relations=dependent_relations(matrix, names, group_rtol),
-        held_constant=propose_held(matrix, names, group_rtol),
-        removal_test_dependent=[n for n, dependent in removal.items() if dependent],
+        dependent_groups=dependent_groups(matrix, names, group_rtol, relations=relations),
+        relations=relations,
+        held_constant=propose_held(matrix, names, group_rtol, progress=progress),
+        removal_test_dependent=None if removed is None else [n for n, dependent in removed.items() if dependent],
         model_held=held_by_model,
         model_held_full_rank=bool(free_rank == int(free.sum())),
         model_held_minimal=bool(int(free.sum()) == rank),

@@ -51,6 +51,7 @@ from scipy.spatial.transform import Rotation
 from linkcal import __version__
 from linkcal.kinematics.chain import Chain
 from linkcal.kinematics.chainwriter import checked_chain_text
+from linkcal.progress import progress_bar
 from linkcal.measurement.encoders import counts_from_angles
 from linkcal.thesis.models import COUNTS_PER_REVOLUTION, ENCODER_JOINTS as JOINTS, load_model
 from linkcal.errors import InputError
@@ -1049,8 +1050,6 @@ def simulate_campaign(config: CampaignConfig, seed: int, sets=None, progress: bo
     The random streams derive from ``seed`` alone: set ``k`` of a campaign is
     the same whether or not the others are simulated.
     """
-    from tqdm import tqdm
-
     root = np.random.default_rng(seed)
     lab_rng, lines_rng, *set_rngs = root.spawn(2 + len(config.sets))
     lab = _lab(config, lab_rng)
@@ -1060,7 +1059,8 @@ def simulate_campaign(config: CampaignConfig, seed: int, sets=None, progress: bo
         raise InputError(f"unknown set(s) {', '.join(sorted(unknown))}; the campaign has "
                          f"{', '.join(config.sets)}", "--sets")
     recordings = [simulate_set(config, lab, i, set_rngs[i])
-                  for i in tqdm(range(len(config.sets)), desc="sets", disable=not progress)
+                  for i in progress_bar(range(len(config.sets)), description="sets", progress=bool(progress),
+                                        leave=True, delay=0.0)
                   if config.sets[i] in names]
     line_rngs = lines_rng.spawn(3)
     lines = ([simulate_line(config, lab, axis, r) for axis, r in zip("xyz", line_rngs)]

@@ -43,8 +43,6 @@ Choices the thesis does not state (book chapter 6 argues each):
 
 from __future__ import annotations
 
-import os
-import sys
 import time
 from dataclasses import dataclass, field, replace
 
@@ -56,6 +54,7 @@ from linkcal.kinematics.chainfile import load_chain
 from linkcal.selection.criteria import CRITERIA, check_convention, criteria_from_information, information_matrices
 from linkcal.thesis.models import DATA_DIR, load_thesis_table
 from linkcal.errors import InputError
+from linkcal.progress import progress_bar, progress_enabled  # progress_enabled: part of this module's API
 from linkcal.calibration.pose_errors import wrap_angle
 from linkcal.selection.search import elimination_search_batch
 
@@ -75,17 +74,8 @@ MINIMUM_POSES = 2
 _POSE_ROWS = [0, 1, 5]  # dx, dy, δz of the tool-frame differential Jacobian
 
 
-def progress_enabled(progress: bool | None = None) -> bool:
-    """Whether to show a progress bar: ``progress``, or by default only on a terminal, never under pytest."""
-    if progress is not None:
-        return bool(progress)
-    return sys.stderr.isatty() and "PYTEST_CURRENT_TEST" not in os.environ
-
-
 def _progress(iterable, total: int, description: str, progress: bool | None):
-    from tqdm import tqdm
-
-    return tqdm(iterable, total=total, desc=description, disable=not progress_enabled(progress), leave=False)
+    return progress_bar(iterable, total=total, description=description, progress=progress, delay=0.0)
 
 
 def planar_chain(link_length: float = 1.0, bound: float | None = None) -> Chain:
