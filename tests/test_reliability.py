@@ -642,3 +642,21 @@ def test_ctrl_c_in_the_reports_loop_of_ranks_is_one_line_exit_130(tmp_path):
     finally:
         process.kill()
     assert process.returncode == 130 and err == "linkcal: interrupted (Ctrl-C)\n" and not out.exists()
+
+
+def test_import_urdf_with_a_world_to_base_keeps_the_joint_limits(tmp_path, capsys):
+    """Found by the command-line fuzz suite: --world-to-base replaced the joint limits by the plausibility
+    limits (a name reused), and the identifiability report failed with an AttributeError traceback."""
+    from linkcal.kinematics.chainfile import load_chain
+
+    plain, placed = tmp_path / "plain.yaml", tmp_path / "placed.yaml"
+    common = ["import-urdf", str(UR5), "--base", "base_link", "--tip", "tool0", "--poses", "20"]
+    assert main(common + ["--out", str(plain)]) == 0
+    assert main(common + ["--out", str(placed), "--world-to-base", "100,200,300,10,20,30"]) == 0
+    chain, reference = load_chain(placed), load_chain(plain)
+    assert chain.joint_limits.keys() == reference.joint_limits.keys() and len(chain.joint_limits) == 6
+    for joint, (low, high) in reference.joint_limits.items():
+        assert chain.joint_limits[joint] == pytest.approx((low, high), abs=1e-12)
+    p = chain.parameters
+    assert p.nominal[p.names.index("world_x")] == pytest.approx(0.1)
+    assert p.nominal[p.names.index("world_roll")] == pytest.approx(np.radians(10))

@@ -523,8 +523,8 @@ def chain_from_urdf(path, base: str, tip: str, parameters: str = "correction", w
         world_to_base = np.asarray(world_to_base, dtype=float)
         if world_to_base.shape != (6,) or not np.all(np.isfinite(world_to_base)):
             raise ValueError("world_to_base is six finite numbers: x, y, z, roll, pitch, yaw")
-        limits = np.array([PLAUSIBLE[LENGTH]] * 3 + [PLAUSIBLE[ANGLE]] * 3)
-        if np.any(np.abs(world_to_base) > limits):
+        plausible = np.array([PLAUSIBLE[LENGTH]] * 3 + [PLAUSIBLE[ANGLE]] * 3)  # not `limits`: the joints'
+        if np.any(np.abs(world_to_base) > plausible):
             raise InputError("implausibly large: at most 100 m and two turns (720 deg) in size, as in chain files",
                              "--world-to-base")
         world_values = dict(zip(("x", "y", "z", "rx", "ry", "rz"), map(float, world_to_base)))
