@@ -625,14 +625,19 @@ target.numerical_rank = numerical_rank
 """
 
 
-def test_ctrl_c_in_the_reports_loop_of_ranks_is_one_line_exit_130(tmp_path):
+@pytest.mark.parametrize("arguments", [
+    ["import-urdf", str(UR5), "--base", "base_link", "--tip", "tool0", "--out", "OUT"],
+    ["rank", "--chain", str(PUMA), "--samples", "60"],
+])
+def test_ctrl_c_in_the_reports_loop_of_ranks_is_one_line_exit_130(tmp_path, arguments):
     """The removal test and the held-set search are Python loops of ranks: Ctrl-C is answered after the
-    current one (here 0.1 s), with one line and exit 130, and no output file."""
+    current one (here 0.1 s), with one line and exit 130, and no output file. (The loops were Python
+    loops before too; this guards that no progress bar or handler in them swallows the interrupt.)"""
     import signal
 
     out = tmp_path / "arm.yaml"
-    process = subprocess.Popen([sys.executable, "-c", _LAUNCHER.format(patch=_SLOW_RANKS), "import-urdf", str(UR5),
-                                "--base", "base_link", "--tip", "tool0", "--out", str(out)],
+    arguments = [str(out) if a == "OUT" else a for a in arguments]
+    process = subprocess.Popen([sys.executable, "-c", _LAUNCHER.format(patch=_SLOW_RANKS), *arguments],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                env=os.environ | {"PYTHONPATH": str(HERE.parent)})
     try:
