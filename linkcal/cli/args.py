@@ -144,7 +144,7 @@ non_negative_int = int_range(0)
 REPORT_MEMORY_LIMIT_MB = 2000.0
 #: default ``--max-gflop`` of the identifiability report (an upper estimate, report_work_flops): under a
 #: minute on one core of the README's 2-core machine, where an estimate of 198 GFLOP (a 100-joint chain)
-#: took 9 s and one of 2070 GFLOP (300 joints) 90 s; a 6-joint arm on 120 poses is under 1 GFLOP
+#: took 10 s and one of 2070 GFLOP (300 joints) 91 s; a 6-joint arm on 120 poses is under 1 GFLOP
 REPORT_WORK_LIMIT_GFLOP = 1000.0
 
 
