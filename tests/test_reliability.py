@@ -549,7 +549,7 @@ def _reference_held(matrix, names, rtol=1e-9):
 
 @pytest.mark.parametrize("n_joints, n_poses", [(6, 200), (12, 8)])  # more rows than columns; fewer
 def test_the_compressed_removal_test_and_held_set_equal_the_thesis_procedure(tmp_path, n_joints, n_poses):
-    """The removal test and the held set run their ranks on Σ Vᵀ (square) and stop at full rank: the
+    """The removal test and the held set run their ranks on R of Q R (square) and stop at full rank: the
     same answers as one rank per column of the whole Jacobian (numpy's matrix_rank, independently)."""
     from linkcal.identification import identifiability as ident
     from linkcal.identification import jacobians

@@ -300,17 +300,16 @@ def unidentified_groups(chain: Chain, q, measurement: str = "pose", rtol: float 
 
 
 def _compressed(matrix: np.ndarray, rtol: float | None) -> np.ndarray:
-    """``Σ Vᵀ`` of ``matrix = U Σ Vᵀ`` when it has more rows than columns, else ``matrix`` itself.
+    """The triangular factor ``R`` of ``matrix = Q R`` when it has more rows than columns, else ``matrix``.
 
-    Every subset of its columns has the singular values of the same columns of ``matrix`` (``U`` has
-    orthonormal columns), so ranks of column subsets are unchanged, on at most as many rows as
-    columns: the removal test and the held-set search on 10,000 poses do their many ranks on a
-    square matrix. Not with ``rtol=None``, whose tolerance grows with the number of rows.
+    Every subset of its columns has the singular values of the same columns of ``matrix`` (``Q`` has
+    orthonormal columns), so ranks of column subsets are unchanged, on as many rows as columns: the
+    removal test and the held-set search on 10,000 poses do their many ranks on a square matrix
+    (``Q`` is never formed). Not with ``rtol=None``, whose tolerance grows with the number of rows.
     """
     if rtol is None or matrix.shape[0] <= matrix.shape[1]:
         return matrix
-    s, vt = _right_singular(matrix)
-    return s[:, None] * vt
+    return np.linalg.qr(matrix, mode="r")
 
 
 def removal_test(matrix, names, rtol: float = DEFAULT_RTOL, progress: bool | None = None) -> dict[str, bool]:
