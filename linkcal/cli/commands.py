@@ -14,9 +14,10 @@ import sys
 
 import numpy as np
 
-from linkcal.cli.args import (REPORT_MEMORY_LIMIT_MB, LinkcalParser, add_chain_arguments, add_measurement_argument,
-                              add_poses_argument, chain_from_args, check_limit, float_range, measurement_for, plausible_number,
-                              int_range, poses_from_args, positive_float, positive_int, non_negative_int)
+from linkcal.cli.args import (LinkcalParser, add_chain_arguments, add_measurement_argument, add_poses_argument,
+                              add_report_limits, chain_from_args, check_report_limits, float_range, measurement_for,
+                              plausible_number, int_range, poses_from_args, positive_float, positive_int,
+                              non_negative_int)
 from linkcal.errors import InputError, LinkcalError
 from linkcal.kinematics.transforms import euler_zyx_from_transform
 from linkcal.kinematics.units import ANGLE, LENGTH
@@ -86,7 +87,7 @@ def _command_pose(args) -> int:
 
 
 def _command_rank(args) -> int:
-    from linkcal.identification.identifiability import identifiability_report, report_memory_bytes
+    from linkcal.identification.identifiability import identifiability_report
 
     chain = chain_from_args(args)
     poses = poses_from_args(args, chain)
@@ -95,9 +96,7 @@ def _command_rank(args) -> int:
         raise InputError(f"chain {chain.name!r} has no markers, which the points method needs (add them to the "
                          "chain file, or use exact, numeric or euler)", "--method")
     n_poses = args.samples if poses is None else len(poses)
-    check_limit(report_memory_bytes(chain, n_poses, args.method, measurement) / 1e6, args.memory_limit_mb,
-                f"the report on {n_poses} poses", "MB", "--samples" if poses is None else "--poses",
-                "--memory-limit-mb")
+    check_report_limits(chain, n_poses, args, "--samples" if poses is None else "--poses", args.method, measurement)
     judged = "the chain file's frames"
     if poses is not None and poses.measurement in ("pose", "position") and args.method in ("exact", "numeric"):
         from linkcal.calibration.workflow import registered_chain
@@ -204,8 +203,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     rank.add_argument("--step", type=float_range(0.0, 0.1, low_open=True), default=None,
                       help="finite-difference step of --method numeric, SI units (default eps^(1/3), "
                            "about 6e-6, with a central difference)")
-    rank.add_argument("--memory-limit-mb", type=positive_float, default=REPORT_MEMORY_LIMIT_MB, metavar="MB",
-                      help=f"refuse a report estimated to need more memory (default {REPORT_MEMORY_LIMIT_MB:g})")
+    add_report_limits(rank)
     rank.add_argument("--json", action="store_true",
                       help='one JSON object with "n_parameters", "rank", "rank_J", "rank_JtJ", '
                            '"dependent_groups", "held_constant", "singular_values", "rtol", "step", '

@@ -16,10 +16,11 @@ from pathlib import Path
 import numpy as np
 
 from linkcal.kinematics.chain import LINK_KEYS, POSE6_KEYS, Chain, LinkRow, Term
+from linkcal.errors import InputError
 from linkcal.files import write_text_atomic
 from linkcal.kinematics.units import ANGLE, LENGTH
 
-__all__ = ["chain_text", "write_chain"]
+__all__ = ["chain_text", "checked_chain_text", "write_chain"]
 
 _LINK_KINDS = {"theta": ANGLE, "d": LENGTH, "a": LENGTH, "alpha": ANGLE, "beta": ANGLE}
 _POSE6_KINDS = {"x": LENGTH, "y": LENGTH, "z": LENGTH, "rz": ANGLE, "ry": ANGLE, "rx": ANGLE}
@@ -27,7 +28,7 @@ _POSE6_KINDS = {"x": LENGTH, "y": LENGTH, "z": LENGTH, "rz": ANGLE, "ry": ANGLE,
 
 def _number(value_si: float, kind: str) -> str:
     """A bare number in the file's units (mm, deg); ``-0`` is written as ``0``."""
-    display = value_si * 1e3 if kind == LENGTH else math.degrees(value_si)
+    display = float(value_si) * 1e3 if kind == LENGTH else math.degrees(value_si)  # inf past a double: refused on read-back
     text = f"{display:.15g}"
     return "0" if text in ("0", "-0") else text
 
@@ -146,6 +147,24 @@ def chain_text(chain: Chain, values=None, name: str | None = None, title: str | 
     return "\n".join(lines) + "\n"
 
 
+def checked_chain_text(chain: Chain, values=None, source: str = "<chain>", **options) -> str:
+    """:func:`chain_text`, refused (:class:`InputError` naming ``source``, the file to be written) when the
+    chain reader would refuse it: a value or bound beyond what a chain file holds, e.g. a bound of
+    1e308 m (1e311 mm, past a double) or a length above 100 m. Every chain file linkcal writes is
+    made here, so that no command writes a chain file that another refuses.
+    """
+    from linkcal.kinematics.chainfile import chain_from_text
+
+    text = chain_text(chain, values, **options)
+    try:  # the reader is the one definition of what a chain file may hold
+        chain_from_text(text, source=source)
+    except InputError as exc:
+        where = f" [{exc.where}]" if exc.where else ""
+        raise InputError(f"not written: the chain file's reader would refuse it (line {exc.line}{where}: "
+                         f"{exc.message})", source) from None
+    return text
+
+
 def write_chain(chain: Chain, path, values=None, **options) -> Path:
     """Write ``chain`` as a chain file, atomically (a calibrated chain is written this way).
 
@@ -165,5 +184,11 @@ def write_chain(chain: Chain, path, values=None, **options) -> Path:
     -------
     Path
         The file written; :func:`linkcal.load_chain` reads it back to the same chain.
+
+    Raises
+    ------
+    InputError
+        Before anything is written, when the chain reader would refuse the file
+        (:func:`checked_chain_text`).
     """
-    return write_text_atomic(path, chain_text(chain, values, **options))
+    return write_text_atomic(path, checked_chain_text(chain, values, source=str(path), **options))

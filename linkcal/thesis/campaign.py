@@ -50,7 +50,8 @@ from scipy.spatial.transform import Rotation
 
 from linkcal import __version__
 from linkcal.kinematics.chain import Chain
-from linkcal.kinematics.chainwriter import chain_text
+from linkcal.kinematics.chainwriter import checked_chain_text
+from linkcal.progress import progress_bar
 from linkcal.measurement.encoders import counts_from_angles
 from linkcal.thesis.models import COUNTS_PER_REVOLUTION, ENCODER_JOINTS as JOINTS, load_model
 from linkcal.errors import InputError
@@ -1049,8 +1050,6 @@ def simulate_campaign(config: CampaignConfig, seed: int, sets=None, progress: bo
     The random streams derive from ``seed`` alone: set ``k`` of a campaign is
     the same whether or not the others are simulated.
     """
-    from tqdm import tqdm
-
     root = np.random.default_rng(seed)
     lab_rng, lines_rng, *set_rngs = root.spawn(2 + len(config.sets))
     lab = _lab(config, lab_rng)
@@ -1060,7 +1059,8 @@ def simulate_campaign(config: CampaignConfig, seed: int, sets=None, progress: bo
         raise InputError(f"unknown set(s) {', '.join(sorted(unknown))}; the campaign has "
                          f"{', '.join(config.sets)}", "--sets")
     recordings = [simulate_set(config, lab, i, set_rngs[i])
-                  for i in tqdm(range(len(config.sets)), desc="sets", disable=not progress)
+                  for i in progress_bar(range(len(config.sets)), description="sets", progress=bool(progress),
+                                        leave=True, delay=0.0)
                   if config.sets[i] in names]
     line_rngs = lines_rng.spawn(3)
     lines = ([simulate_line(config, lab, axis, r) for axis, r in zip("xyz", line_rngs)]
@@ -1141,8 +1141,9 @@ def _write_campaign_files(campaign: Campaign, out: Path, command: str) -> list[P
                       f"truth: nominal {'+' if d >= 0 else '-'} {abs(np.degrees(d)):.4g} deg")
                for name, kind, d in zip(chain.parameters.names, kinds, deviations) if d != 0}
     chain = dataclasses.replace(chain, joint_limits=motion_limits(config.motion))
-    truth = chain_text(chain, campaign.true_values, name="twin-truth", title="True linkage of the digital twin",
-                       sources=sources, header=_truth_header(command, campaign.seed))
+    truth = checked_chain_text(chain, campaign.true_values, source=TRUTH_FILE, name="twin-truth",
+                               title="True linkage of the digital twin", sources=sources,
+                               header=_truth_header(command, campaign.seed))
     for recording in campaign.sets:
         folder = out / recording.name
         written.append(write_encoder_log(folder / ENCODER_FILE, recording.encoder_timestamp,
