@@ -187,3 +187,28 @@ def draw_log_rates(encoders, tracker, recording):
     ax.legend(fontsize=8)
     ax.grid(True, alpha=0.3)
     return fig
+
+
+def draw_pose_count_sweep(ax, sweep, study, key: str, thesis_baseline, thesis_criteria, label: str):
+    """Book Figures 6.2 and 6.3: ``key`` of the planar sweep (``{count: PlanarCaseResult}``) against
+    the number of poses over the minimum, random subsets and each criterion's with standard errors,
+    log-log; crosses are the thesis's values at the cases of ``study`` (the baseline's, and the
+    criteria's case by case in criterion order)."""
+    from linkcal.selection.criteria import CRITERIA
+
+    ratio = np.array([r.case.ratio for r in sweep.values()])
+    means = np.array([r.baseline_mean(key) for r in sweep.values()])
+    ax.errorbar(ratio, means[:, 0], means[:, 1], color="k", linewidth=2, label="random (baseline)")
+    for c in CRITERIA:
+        values = np.array([r.selected_mean(c, key) for r in sweep.values()])
+        ax.errorbar(ratio, values[:, 0], values[:, 1], marker="o", markersize=3, linewidth=1, label=c)
+    ax.plot([r.case.ratio for r in study.values()], thesis_baseline, "kx", markersize=9,
+            label="thesis, baseline")
+    ax.plot(np.repeat([r.case.ratio for r in study.values()], len(CRITERIA)), thesis_criteria, "r+",
+            markersize=8, label="thesis, criteria")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("poses / minimum number of poses")
+    ax.set_ylabel(label)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
