@@ -39,3 +39,28 @@ def test_straight_lines_plot_distances_in_millimetres():
     assert len(fig.axes) == 3
     assert fig.axes[2].lines[0].get_ydata() == pytest.approx(np.asarray(lines["z"]["distance"]) * 1e3)
     plt.close(fig)
+
+
+def test_pose_count_sweep_draws_the_baseline_each_criterion_and_the_thesis_crosses():
+    from types import SimpleNamespace
+
+    from linkcal.book.plotting import draw_pose_count_sweep
+    from linkcal.selection.criteria import CRITERIA
+
+    def result(ratio, level):
+        return SimpleNamespace(case=SimpleNamespace(ratio=ratio),
+                               baseline_mean=lambda key: (level, 0.1),
+                               selected_mean=lambda c, key: (level / 2, 0.05))
+
+    sweep = {2: result(1.0, 4.0), 4: result(2.0, 2.0)}
+    study = {1: result(1.0, 0.0)}
+    fig, ax = plt.subplots()
+    draw_pose_count_sweep(ax, sweep, study, "verification_rms", [3.0], [1.0] * len(CRITERIA), "rms")
+    baseline = ax.containers[0].lines[0]
+    assert baseline.get_xdata().tolist() == [1.0, 2.0] and baseline.get_ydata().tolist() == [4.0, 2.0]
+    assert len(ax.containers) == 1 + len(CRITERIA)
+    assert ax.containers[1].lines[0].get_ydata().tolist() == [2.0, 1.0]
+    crosses = [line for line in ax.lines if line.get_label() == "thesis, criteria"][0]
+    assert crosses.get_xdata().tolist() == [1.0] * len(CRITERIA)
+    assert ax.get_xscale() == ax.get_yscale() == "log" and ax.get_ylabel() == "rms"
+    plt.close(fig)

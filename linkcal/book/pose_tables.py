@@ -443,8 +443,9 @@ def speed_table(records, quick: bool):
 def initial_rms_definitions(study: dict) -> pd.DataFrame:
     """The planar baseline's initial RMS per case (``{case: PlanarCaseResult}``) under each RMS
     definition of :func:`~linkcal.thesis.planar.position_rms` (mean over the pools of each pool's
-    mean ± standard error over the pools), beside thesis Table 6.19's "initial" column: the check
-    of which RMS the thesis printed."""
+    mean ± standard error over the pools, here the pools' population deviation over √pools, as
+    the chapter has printed it), beside thesis Table 6.19's "initial" column: the check of which
+    RMS the thesis printed."""
     t619 = thesis_table(19).set_index("case")
     rows = []
     for n, result in study.items():
