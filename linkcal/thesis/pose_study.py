@@ -19,11 +19,13 @@ import numpy as np
 import pandas as pd
 
 from linkcal.kinematics.chain import Chain
+from linkcal.kinematics.chainfile import load_chain
 from linkcal.measurement.pipeline import prepare_poses
 from linkcal.measurement.poses import PoseSet
 from linkcal.selection import search as selection
 from linkcal.selection.criteria import CRITERIA, criteria_from_information, information_matrices
 from linkcal.thesis import planar
+from linkcal.thesis.campaign import TRUTH_FILE
 from linkcal.thesis.models import load_model, load_thesis_table
 
 __all__ = ["MM", "DEG", "RMS_COLUMNS", "ExperimentalCase", "experimental_case", "statistics",
@@ -236,9 +238,7 @@ def twin_comparison(set_dir: Path, seed: int, keeps, pools: int, subsets: int, c
 
 def load_chain_truth(set_dir: Path) -> np.ndarray:
     """The true parameters of the twin's rigid linkage (the set's ``truth.yaml``), SI units."""
-    from linkcal.kinematics.chainfile import load_chain
-
-    return load_chain(Path(set_dir) / "truth.yaml").parameters.nominal
+    return load_chain(Path(set_dir) / TRUTH_FILE).parameters.nominal
 
 
 def link_length_check(lengths, rng: np.random.Generator, n_pools: int = 2000,
