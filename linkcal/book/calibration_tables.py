@@ -1,0 +1,526 @@
+"""Chapter 7's tables: the calibration of the four models beside the thesis (thesis chapter 7).
+
+Two parts. The experimental calibration (thesis 7.2): the RMS pose errors of each model before and
+after calibration and on the verification poses (:func:`rms_stages`, :func:`rms_comparison`,
+Tables 7.1, 7.3, 7.5, 7.7) and the calibrated parameters (:func:`parameter_comparison`, Tables
+7.2, 7.4, 7.6, 7.8), each recorded for the scorecard (:func:`rms_table`, :func:`parameter_table`).
+The simulated calibration (thesis 7.3): one error source at a time on the calibration poses'
+joints, calibrated by a converged and a thesis-like (stopped) solver
+(:class:`SimulatedStudy`, Tables 7.9 to 7.13 and the numbers of the thesis's text), the readings of
+the thesis's noise description (:func:`reading_table`), the nesting of the models' objectives
+(:func:`nesting_table`) and each source's share of the campaign's error (:func:`share_table`).
+
+Values are in SI inside; the tables show millimetres and degrees, as the thesis prints them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from linkcal.book.scorecard import ChapterResults, Rule
+from linkcal.book.tables import book_table
+from linkcal.calibration.fit import calibrate
+from linkcal.calibration.workflow import model_errors
+from linkcal.kinematics.units import to_display
+from linkcal.thesis.models import MODELS, load_thesis_table, thesis_table_caption
+from linkcal.thesis.simulation import (NoiseSources, largest_rank, monte_carlo,
+                                       simulate_calibration, simulated_measurements)
+
+__all__ = ["MM", "DEG", "SIMULATED_CASES", "READINGS", "NESTED", "rms_stages", "rms_comparison",
+           "parameter_comparison", "record_rms", "record_parameters", "rms_table",
+           "parameter_table", "workspace_errors", "split_spread", "reading_table",
+           "objective_value", "SimulatedStudy", "simulated_study", "share_table"]
+
+#: metres and radians to the tables' millimetres and degrees
+MM, DEG = 1e3, np.degrees(1.0)
+
+# Verdict policy of Tables 7.1 to 7.8 (the reasons are shown in the scorecard of chapter 8).
+RMS_INITIAL = Rule.relative(0.15, reason="The twin's error budget was set to reproduce the "
+                            "thesis's raw pose errors (chapter 5), so the initial errors should "
+                            "agree.")
+RMS_TRANSLATION = Rule.relative(0.25, reason="Model 1 agrees by construction (the twin's motion "
+                                "was sized by its calibrated translation error); in the thesis the "
+                                "misalignment angles of models 2 and 4 cut 0.7-1 mm more, in the "
+                                "twin they go to the link compliance's rotation instead, which the "
+                                "thesis's objective (radians beside metres) weighs far more.")
+RMS_ROTATION = Rule.relative(0.25, reason="The twin's link compliance (a hypothesis) was sized so "
+                             "that model 1's calibrated rotation is the thesis's; the thesis's "
+                             "verification rotations lie about 0.2° above its calibration ones, "
+                             "the twin's do not: whatever raised them is not in the twin.")
+OTHER_MACHINE = ("The calibrated values describe the twin's linkage (a chosen set of deviations "
+                 "from nominal, data/campaign, with what of its link compliance a rigid model "
+                 "absorbs), not the thesis's real linkage.")
+AT_BOUND = ("Which parameters end on a bound depends on the machine and the poses: the twin's "
+            "true lengths lie well inside the bounds, so a length reaches one only where the "
+            "calibration uses it to imitate errors no rigid model holds (the link compliance, "
+            "backlash), and which lengths do so differs from the real linkage's.")
+
+# Verdict policy of Tables 7.9 to 7.13 and of the text of thesis 7.3.
+SIMULATED_RMS = ("The same error model and a solver stopped like the thesis's, on the twin's "
+                 "joint angles: the mean over the seeds is compared, within 20 %.")
+ENCODER_TRANSLATION = ("The twin's poses carry the one-sided encoder noise into more translation "
+                       "error than the thesis's did (0.47 mm against 0.28 mm); the stopped solver "
+                       "raises the translation error of two models to about 1 mm, as in the "
+                       "thesis, but models 3 and 4 instead of 1 and 2.")
+LARGEST_CHANGE = Rule.monte_carlo(2.0, reason="The largest change of the stopped solver, over the "
+                                  "seeds; the thesis's value is one draw, so |z| uses the spread "
+                                  "of one draw.")
+LARGEST_NAME = Rule.frequency(0.1, reason="Which parameter moves most changes from seed to seed; "
+                              "the value is the share of seeds in which the thesis's parameter "
+                              "(any candidate of an ambiguous label) moved most, and at least 10 "
+                              "% (2 in 20) agrees.")
+NEARLY_ZERO = Rule.absolute(0.005, reason="the thesis's 'nearly zero' read as below 0.005, the "
+                            "rounding of its two decimals")
+
+#: the thesis's four simulated cases (thesis 7.3): each source alone, then all three together
+SIMULATED_CASES = {"tracker": NoiseSources.only("tracker"),
+                   "encoder": NoiseSources.only("encoder"),
+                   "backlash": NoiseSources.only("backlash"),
+                   "combined": NoiseSources.only("tracker", "encoder", "backlash")}
+#: two readings of each of the thesis's tracker and encoder noise descriptions
+READINGS = {
+    "tracker, same shift of all markers of a pose (the book's)": NoiseSources.only("tracker"),
+    "tracker, independent noise on each marker": NoiseSources.only("tracker",
+                                                                   tracker_reading="marker"),
+    "encoder, 0 to 1 count (the book's)": NoiseSources.only("encoder"),
+    "encoder, ± half a count": NoiseSources.only("encoder", encoder_reading="centred"),
+}
+#: pairs of nested models (contained, containing): the richer model can always fit as well
+NESTED = ((1, 2), (2, 4), (1, 3), (3, 4))
+_RMS_COLUMNS = {"initial_translation_rms_mm": ("rms_initial_m", MM),
+                "initial_rotation_rms_deg": ("rms_initial_rad", DEG),
+                "calibrated_translation_rms_mm": ("rms_calibrated_m", MM),
+                "calibrated_rotation_rms_deg": ("rms_calibrated_rad", DEG)}
+_RMS_LABELS = {"initial_translation_rms_mm": "initial trans (mm)",
+               "initial_rotation_rms_deg": "initial rot (deg)",
+               "calibrated_translation_rms_mm": "calibrated trans (mm)",
+               "calibrated_rotation_rms_deg": "calibrated rot (deg)"}
+_KINDS = (("length", "translation", MM), ("angle", "rotation", DEG))
+
+
+# --- the experimental calibration (thesis 7.2) ---------------------------------------------------
+
+def rms_stages(result, verification) -> dict:
+    """RMS translation (m) and rotation (rad) error of a calibration ``result`` before and after
+    calibration and on the ``verification`` poses, keyed by the thesis's stage labels."""
+    return {"initial": result.rms_initial, "calibrated": result.rms_calibrated,
+            "verification": result.rms(verification.q, verification.tool2world)}
+
+
+def rms_comparison(model: int, result, verification) -> pd.DataFrame:
+    """Thesis Table 7.(2·model−1) beside this calibration: RMS errors per stage (mm, deg)."""
+    thesis = load_thesis_table(f"table_7_{2 * model - 1}").set_index("stage")
+    rows = []
+    for stage, (translation, rotation) in rms_stages(result, verification).items():
+        row = thesis.loc[[i for i in thesis.index if i.lower().startswith(stage)][0]]
+        rows.append({"": stage, "translation (mm), thesis": row.iloc[0],
+                     "translation (mm), here": translation * MM,
+                     "rotation (deg), thesis": row.iloc[1], "rotation (deg), here": rotation * DEG})
+    return pd.DataFrame(rows)
+
+
+def parameter_comparison(model: int, result) -> pd.DataFrame:
+    """Thesis Table 7.(2·model) beside this calibration: each free parameter's nominal, updated
+    value, change, standard deviation and whether it ends on a bound (mm, deg)."""
+    table = result.table()
+    thesis = load_thesis_table(f"table_7_{2 * model}")
+    thesis = thesis.set_index(thesis.columns[0])
+    out = table[["parameter", "unit", "nominal", "updated", "change", "std", "at_bound"]].copy()
+    out.columns = ["parameter", "unit", "nominal", "updated, here", "change, here", "std, here",
+                   "at bound, here"]
+    out.insert(3, "updated, thesis", [thesis["updated_mm_or_deg"].get(p, np.nan)
+                                      for p in table["parameter"]])
+    out.insert(6, "at bound, thesis", [bool(thesis["at_bound"].get(p, False))
+                                       if "at_bound" in thesis else ""
+                                       for p in table["parameter"]])
+    return out
+
+
+def record_rms(reproduction: ChapterResults, model: int, result, verification) -> None:
+    """Record thesis Table 7.(2·model−1), the RMS pose errors of ``model``, for the scorecard."""
+    frame = pd.DataFrame([{"stage": stage, "translation_rms_mm": translation * MM,
+                           "rotation_rms_deg": rotation * DEG}
+                          for stage, (translation, rotation)
+                          in rms_stages(result, verification).items()])
+    reproduction.record(f"table_7_{2 * model - 1}", frame, "stage", RMS_TRANSLATION,
+                        column_rules={"rotation_rms_deg": RMS_ROTATION},
+                        cell_rules={("initial", column): RMS_INITIAL
+                                    for column in ("translation_rms_mm", "rotation_rms_deg")})
+
+
+def record_parameters(reproduction: ChapterResults, model: int, result) -> None:
+    """Record thesis Table 7.(2·model), the calibrated parameters of ``model``, for the
+    scorecard."""
+    table = result.table()
+    frame = pd.DataFrame({"parameter": table["parameter"], "updated_mm_or_deg": table["updated"],
+                          "change_mm_or_deg": table["change"].abs(),
+                          "at_bound": table["at_bound"].astype(bool)})
+    # the nominals are the model file's inputs, not results (tests/test_models.py checks them
+    # against the thesis)
+    reproduction.record(f"table_7_{2 * model}", frame, "parameter", Rule.exact(),
+                        descriptive=["unit", "nominal_mm_or_deg"],
+                        column_rules={"updated_mm_or_deg": Rule.not_comparable(OTHER_MACHINE),
+                                      "change_mm_or_deg": Rule.not_comparable(OTHER_MACHINE),
+                                      "at_bound": Rule.exact(reason=AT_BOUND)})
+
+
+def rms_table(reproduction: ChapterResults, model: int, result, verification):
+    """Record and show thesis Table 7.(2·model−1) beside this calibration."""
+    record_rms(reproduction, model, result, verification)
+    name = f"table_7_{2 * model - 1}"
+    return book_table(rms_comparison(model, result, verification), thesis_table_caption(name)
+                      + " Thesis beside this book (synthetic campaign).",
+                      f"tab-7-{2 * model - 1}", floatfmt=".3g")
+
+
+def parameter_table(reproduction: ChapterResults, model: int, result):
+    """Record and show thesis Table 7.(2·model) beside this calibration (the first one says what
+    std is)."""
+    record_parameters(reproduction, model, result)
+    name = f"table_7_{2 * model}"
+    units = " Lengths in mm, angles in degrees" + (
+        "; std is the linearised standard deviation." if model == 1 else ".")
+    return book_table(parameter_comparison(model, result), thesis_table_caption(name) + units,
+                      f"tab-7-{2 * model}", floatfmt=".4g")
+
+
+def workspace_errors(models: dict, truth, q) -> tuple[dict, pd.DataFrame]:
+    """Position errors (m) of each chain of ``models`` (label -> chain) against the ``truth`` at
+    the configurations ``q``, and per model the median and 95th percentile of the position
+    error (mm) and the median rotation error (deg)."""
+    position_errors, rows = {}, []
+    for label, chain in models.items():
+        position_error, rotation_error = model_errors(chain, truth, q)
+        position_errors[label] = position_error
+        position_error = position_error * MM
+        rows.append({"model": label, "median position error (mm)": np.median(position_error),
+                     "95th percentile (mm)": np.percentile(position_error, 95),
+                     "median rotation error (deg)": np.median(np.degrees(rotation_error))})
+    return position_errors, pd.DataFrame(rows)
+
+
+def split_spread(chain, result, prepared, n_splits: int, objective: str) -> pd.DataFrame:
+    """The linearised standard deviation of each free parameter of ``result`` beside the standard
+    deviation of its calibrated value over ``n_splits`` random re-splits of the ``prepared``
+    poses (seeds 1000, 1001, ...; mm, deg)."""
+    values = []
+    for split_seed in range(n_splits):
+        calibration_poses, _ = prepared.resplit(1000 + split_seed)
+        values.append(calibrate(chain, calibration_poses.q, calibration_poses.tool2world,
+                                objective=objective).values[result.free])
+    values = np.array(values)
+    kinds = [k for k, f in zip(chain.parameters.kinds, result.free) if f]
+    return pd.DataFrame({"parameter": result.free_names,
+                         "linearised std": to_display(result.std[result.free], kinds),
+                         f"spread over {n_splits} splits":
+                             to_display(values.std(axis=0, ddof=1), kinds)})
+
+
+# --- the simulated calibration (thesis 7.3) ------------------------------------------------------
+
+def _initial_rms(chain, q, result, sources: NoiseSources, seed: int) -> tuple[float, float]:
+    """Initial RMS (mm, deg) of one simulated data set at the configurations ``q``."""
+    nominal = chain.parameters.nominal
+    q_measured, measured = simulated_measurements(chain, q, nominal, sources,
+                                                  np.random.default_rng(seed))
+    translation, rotation = result.rms(q_measured, measured, nominal)
+    return translation * MM, rotation * DEG
+
+
+def reading_table(chain, q, result, seed: int) -> pd.DataFrame:
+    """Initial RMS errors (mm, deg) of the simulated data under each of :data:`READINGS`, beside
+    the numbers of thesis section 7.3; ``result`` is a calibration of ``chain`` (its
+    :meth:`rms` evaluates the nominal model)."""
+    thesis_text = load_thesis_table("text_7").set_index("quantity")["value"]
+    rows = []
+    for label, sources in READINGS.items():
+        translation, rotation = _initial_rms(chain, q, result, sources, seed)
+        source = label.split(",")[0]
+        rows.append({"reading": label, "initial trans (mm)": translation,
+                     "initial rot (deg)": rotation,
+                     "thesis trans (mm)": thesis_text[f"{source}_initial_translation_rms"],
+                     "thesis rot (deg)": thesis_text[f"{source}_initial_rotation_rms"]})
+    return pd.DataFrame(rows)
+
+
+def objective_value(translation_m, rotation_rad):
+    """The thesis's objective (v vᵀ, three translation and three rotation components) from the RMS
+    translation and rotation errors, in SI units."""
+    return 3 * (translation_m**2 + rotation_rad**2)
+
+
+@dataclass
+class SimulatedStudy:
+    """The simulated calibration of every case: ``converged`` (the book's seed) and
+    ``thesis_like`` (``n_seeds`` seeds from ``seed``), frames of
+    :func:`linkcal.thesis.simulation.monte_carlo`."""
+
+    converged: pd.DataFrame
+    thesis_like: pd.DataFrame
+    seed: int
+    n_seeds: int
+
+    @property
+    def cases(self) -> list[str]:
+        return list(dict.fromkeys(self.converged["case"]))
+
+    @property
+    def simulated(self) -> dict:
+        """The converged :class:`~linkcal.thesis.simulation.SimulatedCalibration` by (case,
+        model)."""
+        return {(row.case, row.model): row.result for row in self.converged.itertuples()}
+
+    def thesis_like_rms(self, case: str) -> tuple[pd.DataFrame, pd.DataFrame]:
+        """Mean and standard deviation over the seeds of the thesis-like RMS errors, by model
+        (mm, deg)."""
+        part = self.thesis_like[self.thesis_like["case"] == case]
+        frame = pd.DataFrame({column: part[field] * scale
+                              for column, (field, scale) in _RMS_COLUMNS.items()})
+        frame["model"] = part["model"].to_numpy()
+        grouped_rms = frame.groupby("model")
+        return grouped_rms.mean(), grouped_rms.std(ddof=1)
+
+    def thesis_like_changes(self, case: str, thesis_name: str) -> pd.DataFrame:
+        """Per (model, kind): the mean and standard deviation of the largest change over the
+        seeds, and the share of seeds in which the thesis's parameter (any of its candidates)
+        moved most, or among the three that moved most."""
+        thesis = load_thesis_table(thesis_name).set_index(["model", "kind"])
+        part = self.thesis_like[self.thesis_like["case"] == case]
+        rows = []
+        for n in MODELS:
+            runs = part.loc[part["model"] == n, "result"]
+            for kind, label, scale in _KINDS:
+                candidates = str(thesis.loc[(n, label), "parameter"]).split("|")
+                largest = np.array([r.largest_change(kind)[1] for r in runs]) * scale
+                ranks = np.array([largest_rank(r, kind, candidates) for r in runs])
+                names = pd.Series([r.largest_change(kind)[0] for r in runs]).value_counts()
+                rows.append({"model": n, "kind": label, "mean": largest.mean(),
+                             "std": largest.std(ddof=1),
+                             "share largest": float(np.mean(ranks == 1)),
+                             "share in top 3": float(np.mean((ranks >= 1) & (ranks <= 3))),
+                             "most often": f"{names.index[0]} ({names.iloc[0]}/{len(runs)})"})
+        return pd.DataFrame(rows)
+
+    def rms_comparison(self, case: str, thesis_name: str) -> pd.DataFrame:
+        """A thesis table of simulated RMS errors (7.9, 7.12) beside the converged run and the
+        thesis-like run's mean and standard deviation; the initial errors once (one data set)."""
+        thesis = load_thesis_table(thesis_name).set_index("model")
+        mean, std = self.thesis_like_rms(case)
+        simulated = self.simulated
+        rows = []
+        for n in MODELS:
+            r = simulated[case, n]
+            here = {"initial_translation_rms_mm": r.rms_initial[0] * MM,
+                    "initial_rotation_rms_deg": r.rms_initial[1] * DEG,
+                    "calibrated_translation_rms_mm": r.rms_calibrated[0] * MM,
+                    "calibrated_rotation_rms_deg": r.rms_calibrated[1] * DEG}
+            for column, label in _RMS_LABELS.items():
+                if column.startswith("initial") and n > 1:
+                    continue  # one data set: the initial errors are the same for every model
+                rows.append({"model": n if column.startswith("calibrated") else "all",
+                             "quantity": label,
+                             "thesis": thesis.loc[n, column], "converged": here[column],
+                             "thesis-like, mean": mean.loc[n, column],
+                             "± std": std.loc[n, column]})
+        return pd.DataFrame(rows)
+
+    def change_comparison(self, case: str, thesis_name: str) -> pd.DataFrame:
+        """A thesis table of the largest parameter changes (7.10, 7.11, 7.13) beside the
+        converged run's and the thesis-like run's over the seeds."""
+        thesis = load_thesis_table(thesis_name)
+        changes = self.thesis_like_changes(case, thesis_name)
+        simulated = self.simulated
+        rows = []
+        kinds = [(n, kind, scale) for n in MODELS for kind, _, scale in _KINDS]
+        for (n, kind, scale), t, c in zip(kinds, thesis.to_dict("records"),
+                                          changes.to_dict("records")):
+            name, change = simulated[case, n].largest_change(kind)
+            rows.append({"model": n, "kind": c["kind"],
+                         "thesis": f"{t['parameter']} {t['max_change_mm_or_deg']:g}",
+                         "converged": f"{name} {change * scale:.3g}",
+                         "thesis-like, mean ± std": f"{c['mean']:.3g} ± {c['std']:.2g}",
+                         "most often": c["most often"],
+                         "thesis's parameter largest": f"{c['share largest']:.0%}",
+                         "in top 3": f"{c['share in top 3']:.0%}"})
+        return pd.DataFrame(rows)
+
+    def record_rms(self, reproduction: ChapterResults, case: str, thesis_name: str) -> None:
+        """Record a thesis table of simulated RMS errors (7.9, 7.12): the thesis-like run's mean
+        over the seeds."""
+        mean, _ = self.thesis_like_rms(case)
+        rules = {}
+        if case == "encoder":
+            rules = {"initial_translation_rms_mm": Rule.relative(0.2, reason=ENCODER_TRANSLATION),
+                     "calibrated_translation_rms_mm": Rule.relative(0.2,
+                                                                    reason=ENCODER_TRANSLATION)}
+        reproduction.record(thesis_name, mean.reset_index(), "model",
+                            Rule.relative(0.2, reason=SIMULATED_RMS), column_rules=rules,
+                            note=f"thesis-like solver, mean over {self.n_seeds} seeds")
+
+    def record_change(self, reproduction: ChapterResults, case: str, thesis_name: str) -> None:
+        """Record a thesis table of the largest simulated parameter changes (7.10, 7.11, 7.13):
+        over the seeds, the share in which the thesis's parameter moved most, and the largest
+        change's mean (|z| with the spread of one draw)."""
+        changes = self.thesis_like_changes(case, thesis_name)
+        frame = pd.DataFrame({"model": changes["model"], "kind": changes["kind"],
+                              "parameter": changes["share largest"],
+                              "max_change_mm_or_deg": changes["mean"]})
+        error = frame.copy()
+        error["parameter"] = np.nan
+        error["max_change_mm_or_deg"] = changes["std"] * np.sqrt(1 + 1 / self.n_seeds)
+        reproduction.record(thesis_name, frame, ["model", "kind"], LARGEST_NAME, error=error,
+                            descriptive=["unit", "parameter_printed", "parameter_certain",
+                                         "nominal_mm_or_deg"],
+                            column_rules={"max_change_mm_or_deg": LARGEST_CHANGE},
+                            note=f"thesis-like solver over {self.n_seeds} seeds")
+
+    def rms_table(self, reproduction: ChapterResults, case: str, thesis_name: str):
+        """Record and show a thesis table of simulated RMS errors (7.9, 7.12)."""
+        self.record_rms(reproduction, case, thesis_name)
+        return book_table(self.rms_comparison(case, thesis_name), thesis_table_caption(thesis_name)
+                          + " Thesis, converged run (book's seed) and thesis-like run (over the "
+                          "seeds).", "tab-" + thesis_name[len("table_"):].replace("_", "-"),
+                          floatfmt=".3g")
+
+    def change_table(self, reproduction: ChapterResults, case: str, thesis_name: str):
+        """Record and show a thesis table of the largest simulated changes (7.10, 7.11, 7.13)."""
+        self.record_change(reproduction, case, thesis_name)
+        return book_table(self.change_comparison(case, thesis_name),
+                          thesis_table_caption(thesis_name)
+                          + " Largest change of a length and of an angle parameter.",
+                          "tab-" + thesis_name[len("table_"):].replace("_", "-"))
+
+    def nesting(self) -> pd.DataFrame:
+        """Per case and solver: the thesis's objective (SI) after calibration of each model on the
+        book's seed, and the share of seeds in which a richer model of :data:`NESTED` fits worse
+        (by more than 1e-9 relative) than the model it contains."""
+        rows = []
+        for case in self.cases:
+            for solver, runs in (("converged", self.converged), ("thesis-like", self.thesis_like)):
+                part = runs[runs["case"] == case]
+                value = part.assign(objective=objective_value(part["rms_calibrated_m"],
+                                                              part["rms_calibrated_rad"]))
+                table = value.pivot(index="seed", columns="model", values="objective")
+                row = {"case": case, "solver": solver}
+                row |= {f"model {n}, book's seed": table.loc[self.seed, n] for n in MODELS}
+                for small, rich in NESTED:
+                    row[f"{rich} worse than {small}"] = (
+                        f"{np.mean(table[rich] > table[small] * (1 + 1e-9)):.0%}")
+                rows.append(row)
+        return pd.DataFrame(rows)
+
+    def _case_mean(self, case, field, scale, models=MODELS) -> float:
+        part = self.thesis_like[(self.thesis_like["case"] == case)
+                                & self.thesis_like["model"].isin(models)]
+        return float(part[field].mean() * scale)
+
+    def _largest_over_seeds(self, case, kind, model) -> tuple[float, float]:
+        """Mean and spread of one draw of the thesis-like largest change of ``model`` (mm or
+        deg)."""
+        part = self.thesis_like[(self.thesis_like["case"] == case)
+                                & (self.thesis_like["model"] == model)]
+        scale = MM if kind == "length" else DEG
+        largest = np.array([r.largest_change(kind)[1] for r in part["result"]]) * scale
+        return largest.mean(), largest.std(ddof=1) * np.sqrt(1 + 1 / self.n_seeds)
+
+    def record_text(self, reproduction: ChapterResults, chain, q, experimental,
+                    objective: str) -> None:
+        """Record the numbers the thesis quotes in the text of section 7.3 (``text_7``): the
+        thesis-like run's means over the seeds, the noise-free calibration of ``chain`` at ``q``
+        and model 1's ``experimental`` calibration."""
+        exact_run = simulate_calibration(chain, q, NoiseSources(),
+                                         np.random.default_rng(self.seed), objective=objective)
+        values = {"no_noise_initial_translation_rms": exact_run.rms_initial[0] * MM,
+                  "no_noise_calibrated_translation_rms": exact_run.rms_calibrated[0] * MM,
+                  "experimental_model_1_calibrated_translation_rms":
+                      experimental.rms_calibrated[0] * MM,
+                  "experimental_model_1_calibrated_rotation_rms":
+                      experimental.rms_calibrated[1] * DEG}
+        errors = {}
+        rules = {("no_noise_initial_translation_rms", "value"):
+                     Rule.absolute(1e-6, reason="zero to rounding"),
+                 ("no_noise_calibrated_translation_rms", "value"):
+                     Rule.absolute(1e-6, reason="zero to rounding"),
+                 ("experimental_model_1_calibrated_translation_rms", "value"): RMS_TRANSLATION,
+                 ("experimental_model_1_calibrated_rotation_rms", "value"): RMS_ROTATION}
+        for quantity in ("tracker_marker_noise_std", "backlash_j1_j2", "backlash_j4_j5"):
+            rules[quantity, "value"] = Rule.not_comparable("a setting of the simulation taken "
+                                                           "from the thesis, not a result")
+            values[quantity] = np.nan
+        for case in self.cases:
+            values[f"{case}_initial_translation_rms"] = self._case_mean(case, "rms_initial_m", MM)
+            values[f"{case}_initial_rotation_rms"] = self._case_mean(case, "rms_initial_rad", DEG)
+        rules["tracker_initial_rotation_rms", "value"] = NEARLY_ZERO
+        values["tracker_largest_length_change_at_most"] = self._largest_over_seeds(
+            "tracker", "length", 1)[0]
+        rules["tracker_largest_length_change_at_most", "value"] = Rule.at_most(
+            reason="the thesis's '0.02 mm or smaller', for model 1 over the seeds")
+        values["tracker_largest_angle_change"] = self._largest_over_seeds("tracker", "angle", 1)[0]
+        rules["tracker_largest_angle_change", "value"] = NEARLY_ZERO
+        rules["encoder_initial_translation_rms", "value"] = Rule.relative(
+            0.2, reason=ENCODER_TRANSLATION)
+        values["encoder_calibrated_rotation_rms_models_1_3_4"] = self._case_mean(
+            "encoder", "rms_calibrated_rad", DEG, (1, 3, 4))
+        values["encoder_calibrated_rotation_rms_model_2"] = self._case_mean(
+            "encoder", "rms_calibrated_rad", DEG, (2,))
+        for n in MODELS:
+            quantity = f"encoder_calibrated_translation_rms_model_{n}"
+            values[quantity] = self._case_mean("encoder", "rms_calibrated_m", MM, (n,))
+            rules[quantity, "value"] = Rule.relative(0.2, reason=ENCODER_TRANSLATION)
+        values["combined_calibrated_translation_rms_models_1_2_3"] = self._case_mean(
+            "combined", "rms_calibrated_m", MM, (1, 2, 3))
+        values["combined_calibrated_translation_rms_model_4"] = self._case_mean(
+            "combined", "rms_calibrated_m", MM, (4,))
+        values["combined_calibrated_rotation_rms"] = self._case_mean(
+            "combined", "rms_calibrated_rad", DEG)
+        for quantity, (case, kind, model) in {
+                "encoder_largest_length_change_model_4": ("encoder", "length", 4),
+                "encoder_largest_angle_change_model_4": ("encoder", "angle", 4),
+                "backlash_largest_length_change_model_3": ("backlash", "length", 3),
+                "backlash_largest_angle_change_models_3_4": ("backlash", "angle", 3),
+                "combined_largest_length_change_model_3": ("combined", "length", 3),
+                "combined_largest_angle_change_models_3_4": ("combined", "angle", 3)}.items():
+            values[quantity], errors[quantity] = self._largest_over_seeds(case, kind, model)
+            rules[quantity, "value"] = LARGEST_CHANGE
+        quoted = load_thesis_table("text_7")
+        frame = pd.DataFrame({"quantity": quoted["quantity"],
+                              "value": [values[q] for q in quoted["quantity"]]})
+        error = pd.DataFrame({"quantity": quoted["quantity"],
+                              "value": [errors.get(q, np.nan) for q in quoted["quantity"]]})
+        reproduction.record("text_7", frame, "quantity",
+                            Rule.relative(0.2, reason=SIMULATED_RMS), cell_rules=rules,
+                            error=error, descriptive=["unit", "section"],
+                            note=f"thesis-like solver, means over {self.n_seeds} seeds")
+
+
+def simulated_study(chains: dict, q, cases: dict, seed: int, n_seeds: int,
+                    objective: str) -> SimulatedStudy:
+    """Calibrate every case of ``cases`` at the joints ``q`` with every model of ``chains``: the
+    converged solver on the book's ``seed``, the thesis-like solver on ``n_seeds`` seeds from it
+    (thesis 7.3)."""
+    converged = monte_carlo(chains, q, cases, [seed], objective, solvers=("converged",))
+    thesis_like = monte_carlo(chains, q, cases, range(seed, seed + n_seeds), objective,
+                              solvers=("thesis-like",))
+    return SimulatedStudy(converged, thesis_like, seed, n_seeds)
+
+
+def share_table(results: dict, study: SimulatedStudy) -> pd.DataFrame:
+    """Per model: the campaign's calibrated RMS errors (mm, deg) and the share of its variance
+    (squared RMS) that each simulated case reproduces (converged, the book's seed): in
+    translation for every case, in rotation for all sources together."""
+    simulated = study.simulated
+    rows = []
+    for n in MODELS:
+        campaign_rms = np.array(results[n].rms_calibrated)
+        row = {"model": n, "campaign calibrated (mm)": campaign_rms[0] * MM,
+               "campaign calibrated (deg)": campaign_rms[1] * DEG}
+        for case in study.cases:
+            rms = np.array(simulated[case, n].rms_calibrated)
+            row[f"{case} share, translation"] = (rms[0] / campaign_rms[0]) ** 2
+        combined_rotation = simulated["combined", n].rms_calibrated[1]
+        row["combined share, rotation"] = (combined_rotation / campaign_rms[1]) ** 2
+        rows.append(row)
+    return pd.DataFrame(rows)
