@@ -64,7 +64,8 @@ def test_record_rms_records_the_model_s_table_in_mm_and_degrees_by_stage():
     call = recorder.calls["table_7_5"]
     assert call.key == "stage"
     np.testing.assert_allclose(call.frame["translation_rms_mm"], [20.0, 7.0, 8.0])
-    assert set(call.cell_rules) == {("initial", "translation_rms_mm"), ("initial", "rotation_rms_deg")}
+    assert set(call.cell_rules) == {("initial", "translation_rms_mm"),
+                                    ("initial", "rotation_rms_deg")}
 
 
 def test_parameter_comparison_takes_the_thesis_s_updated_value_by_name_and_nan_where_it_has_none():
@@ -123,7 +124,8 @@ def test_nesting_counts_the_seeds_in_which_a_richer_model_fits_worse():
     t = {1: 0.002, 2: 0.001, 3: 0.002, 4: 0.001}
     rows = [("backlash", 0, n, t[n], 0.0, CHANGE) for n in t]
     # seed 1: model 2 above model 1, the others nested
-    rows += [("backlash", 1, n, {1: 0.001, 2: 0.002, 3: 0.001, 4: 0.001}[n], 0.0, CHANGE) for n in t]
+    seed_1 = {1: 0.001, 2: 0.002, 3: 0.001, 4: 0.001}
+    rows += [("backlash", 1, n, seed_1[n], 0.0, CHANGE) for n in t]
     study = study_of(rows, rows[:4])
     nesting = study.nesting().set_index("solver")
     assert nesting.loc["thesis-like", "2 worse than 1"] == "50%"
@@ -133,7 +135,7 @@ def test_nesting_counts_the_seeds_in_which_a_richer_model_fits_worse():
 
 
 def test_largest_changes_count_the_seeds_in_which_the_thesis_s_parameter_moved_most():
-    # Table 7.10 has a6 as model 1's largest length change: it is largest in seed 0, second in seed 1
+    # Table 7.10 has a6 as model 1's largest length change: largest in seed 0, second in seed 1
     rows = []
     for n in (1, 2, 3, 4):
         rows.append(("encoder", 0, n, 0.001, 0.001, [3e-4, 1e-4, 1e-3, 0.0]))
