@@ -61,10 +61,11 @@ AT_BOUND = ("Which parameters end on a bound depends on the machine and the pose
 # Verdict policy of Tables 7.9 to 7.13 and of the text of thesis 7.3.
 SIMULATED_RMS = ("The same error model and a solver stopped like the thesis's, on the twin's "
                  "joint angles: the mean over the seeds is compared, within 20 %.")
-ENCODER_TRANSLATION = ("The twin's poses carry the one-sided encoder noise into more translation "
-                       "error than the thesis's did (0.47 mm against 0.28 mm); the stopped solver "
-                       "raises the translation error of two models to about 1 mm, as in the "
-                       "thesis, but models 3 and 4 instead of 1 and 2.")
+ENCODER_TRANSLATION = ("The one-sided encoder noise gives more translation error here than in the "
+                       "thesis (0.47 mm against 0.28 mm), on uniform random configurations as on "
+                       "the campaign's poses, so not because of the poses; why is open (chapter 7). "
+                       "The stopped solver raises the translation error of two models to about "
+                       "1 mm, as in the thesis, but models 3 and 4 instead of 1 and 2.")
 LARGEST_CHANGE = Rule.monte_carlo(2.0, reason="The largest change of the stopped solver, over the "
                                   "seeds; the thesis's value is one draw, so |z| uses the spread "
                                   "of one draw.")
