@@ -74,7 +74,7 @@ portability: $(STAMP)
 # Re-execute the golden notebooks from the chapters with the small CI parameters (and keep their
 # records in tests/golden/records, the portability check's reference).
 golden: $(STAMP)
-	$(BIN)/python -m linkcal.book.notebooks golden
+	$(BIN)/python -m linkcal.book.golden
 
 bench: $(STAMP)
 	$(BIN)/linkcal bench --symbolic --lab-sizes

@@ -48,7 +48,7 @@ _PUBLIC = {
     "prepare_poses": "linkcal.measurement.pipeline",
     "identifiability_report": "linkcal.identification.identifiability",
     "pose_information": "linkcal.selection.search",
-    "select": "linkcal.selection.search",
+    "select": "linkcal.selection.select",
     "calibrate": "linkcal.calibration.fit",
     "calibrate_and_verify": "linkcal.calibration.workflow",
     "split_pose_set": "linkcal.calibration.workflow",

@@ -5,7 +5,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from linkcal.calibration.fit import RankDeficientError, calibrate, geodesic_errors, parameter_covariance
-from linkcal.calibration.pose_errors import pose_error_components
+from linkcal.kinematics.pose_errors import pose_error_components
 
 from conftest import random_joints
 
@@ -136,7 +136,7 @@ def test_geodesic_error_is_the_rotation_angle():
 
 
 # ------------------------------------------------------------------ both RMS definitions
-from linkcal.calibration.pose_errors import (pose_error_distance_angle_rms, pose_error_rms,  # noqa: E402
+from linkcal.kinematics.pose_errors import (pose_error_distance_angle_rms, pose_error_rms,  # noqa: E402
                                               position_distance, rotation_angle)
 from linkcal.errors import InputError  # noqa: E402
 

@@ -19,7 +19,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from linkcal.calibration.pose_errors import pose_error_distance_angle_rms
+from linkcal.kinematics.pose_errors import pose_error_distance_angle_rms
 from linkcal.cli import main
 from linkcal.kinematics.chainfile import load_chain
 from linkcal.measurement.poses import write_poses

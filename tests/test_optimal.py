@@ -13,7 +13,8 @@ from linkcal.kinematics.chainfile import load_chain
 from linkcal.selection.criteria import criteria_from_information
 from linkcal.selection.optimal import optimal_search
 from linkcal.selection.relaxation import BOUNDED_CRITERIA
-from linkcal.selection.search import pool_rank, pose_information, select
+from linkcal.selection.search import pool_rank, pose_information
+from linkcal.selection.select import select
 from linkcal.thesis.models import DATA_DIR, load_model
 
 TEXTBOOK = DATA_DIR / "models" / "textbook"

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from linkcal.book.plotting import draw_selection_errors, draw_straight_lines
-from linkcal.calibration.pose_errors import translation_error
+from linkcal.kinematics.pose_errors import translation_error
 from linkcal.measurement.pipeline import prepare_poses
 from linkcal.thesis import budget
 from linkcal.thesis.models import DATA_DIR, load_model

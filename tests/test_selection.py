@@ -17,7 +17,8 @@ from linkcal.identification.jacobians import exact_jacobian
 from linkcal.measurement.poses import PoseSet
 from linkcal.selection.search import (elimination_search, elimination_search_batch, evaluate_subset,
                                exchange_search, exhaustive_search, naive_criterion, random_search,
-                               relaxation_bound, select)
+                               relaxation_bound)
+from linkcal.selection.select import select
 
 from conftest import perturbed_parameters, random_joints
 

@@ -1,7 +1,7 @@
 """Chapters as notebooks: read parameters cells, convert with jupytext, run with papermill.
 
 The book's chapters are MyST-markdown notebooks (``book/*.md``). Golden
-notebooks for nbval (``tests/golden``) are these chapters executed by
+notebooks for nbval (``tests/golden``, made by :mod:`linkcal.book.golden`) are these chapters executed by
 papermill with the small parameters of ``tests/golden/parameters.yaml``.
 """
 
@@ -20,8 +20,8 @@ from linkcal.errors import InputError
 from linkcal.files import json_scalar, write_json_atomic
 
 __all__ = ["ROOT", "BOOK_DIR", "GOLDEN_DIR", "ChapterParameter", "chapter_files", "read_chapter",
-           "chapter_parameters", "check_parameter_values", "code_cells", "execute_chapter", "main",
-           "RESULTS_ENV", "record_result", "logging_kernel_manager", "snapshot_records", "make_golden"]
+           "chapter_parameters", "check_parameter_values", "code_cells", "execute_chapter", "golden_parameters",
+           "RESULTS_ENV", "record_result", "logging_kernel_manager"]
 
 ROOT = Path(__file__).resolve().parents[2]
 BOOK_DIR = ROOT / "book"
@@ -232,84 +232,7 @@ def logging_kernel_manager(extra_env: dict, log_path, on_start=None, die_with_pa
     return BatchKernelManager
 
 
-def _strip_volatile_metadata(path: Path) -> None:
-    """Drop papermill timings and its random cell id so that regenerating unchanged goldens changes no bytes."""
-    import nbformat
-
-    notebook = nbformat.read(path, as_version=4)
-    for cell in notebook.cells:
-        cell.metadata.pop("papermill", None)
-        cell.metadata.pop("execution", None)
-        if INJECTED_TAG in cell.metadata.get("tags", []):
-            cell["id"] = INJECTED_TAG  # papermill draws a random id for the cell it adds
-    notebook.metadata.pop("papermill", None)
-    nbformat.write(notebook, path)
-
-
 def golden_parameters() -> dict[str, dict]:
     """Small CI parameters per chapter stem, from ``tests/golden/parameters.yaml``."""
     path = GOLDEN_DIR / "parameters.yaml"
     return yaml.safe_load(path.read_text(encoding="utf-8")) or {}
-
-
-def snapshot_records(folder) -> list[Path]:
-    """Copy fresh records of every thesis table into ``folder`` (its old records removed).
-
-    Chapters whose records are missing or stale are executed with their defaults first
-    (:func:`linkcal.book.scorecard.collect`). The golden notebook of a chapter that scores
-    records (``records_dir`` among its golden parameters) is made from such a snapshot, so
-    that the tests score the same records every time and never execute the other chapters.
-    """
-    import shutil
-
-    from linkcal.book import scorecard
-
-    records, _ = scorecard.collect()
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    for old in folder.glob("*.json"):
-        old.unlink()
-    return [Path(shutil.copy2(scorecard.store_dir() / f"{table}.json", folder / f"{table}.json"))
-            for table in records]
-
-
-def make_golden(stems=None) -> list[Path]:
-    """(Re)generate ``tests/golden/<chapter>.ipynb`` for the chapters with code.
-
-    The records of thesis tables the golden runs make are kept in ``tests/golden/records``: the
-    reference the portability check (:mod:`linkcal.book.portability`) compares other numeric
-    paths' runs with.
-    """
-    from linkcal.book.scorecard import RECORD_TO_ENV
-
-    os.environ[RECORD_TO_ENV] = str(GOLDEN_DIR / "records")  # inherited by each chapter's kernel
-    params = golden_parameters()
-    written = []
-    for chapter in chapter_files():
-        if stems and chapter.stem not in stems:
-            continue
-        if len(code_cells(read_chapter(chapter))) < 2:
-            continue  # a parameters cell alone has nothing to validate
-        records_dir = params.get(chapter.stem, {}).get("records_dir")
-        if records_dir:
-            copied = snapshot_records(ROOT / records_dir)
-            print(f"copied {len(copied)} fresh records to {records_dir}")
-        out = GOLDEN_DIR / f"{chapter.stem}.ipynb"
-        execute_chapter(chapter, out, params.get(chapter.stem, {}))
-        _strip_volatile_metadata(out)
-        written.append(out)
-        print(f"wrote {out.relative_to(ROOT)}")
-    return written
-
-
-def main(argv=None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    if not argv or argv[0] != "golden":
-        print("usage: python -m linkcal.book.notebooks golden [CHAPTER_STEM ...]", file=sys.stderr)
-        return 2
-    make_golden(argv[1:])
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

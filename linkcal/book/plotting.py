@@ -6,7 +6,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-from linkcal.calibration.pose_errors import rotation_error, translation_error
+from linkcal.kinematics.pose_errors import rotation_error, translation_error
 from linkcal.kinematics import fourbar
 from linkcal.kinematics.chain import Chain
 

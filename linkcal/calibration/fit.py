@@ -40,7 +40,7 @@ from scipy.spatial.transform import Rotation
 
 from linkcal.kinematics.chain import Chain
 from linkcal.errors import InputError, LinkcalError
-from linkcal.calibration.pose_errors import pose_error_components, pose_error_rms
+from linkcal.kinematics.pose_errors import pose_error_components, pose_error_rms
 from linkcal.kinematics.transforms import euler_zyx_from_transform
 from linkcal.kinematics.units import DISPLAY_UNIT, to_display
 

@@ -17,11 +17,11 @@
    poorly conditioned problem is fitted but reported in ``warnings``;
 3. the bounded least-squares fit (:func:`linkcal.calibration.fit.calibrate`);
 4. RMS errors of every stage under two definitions: the thesis's
-   per-component RMS (:func:`~linkcal.calibration.pose_errors.pose_error_rms`,
+   per-component RMS (:func:`~linkcal.kinematics.pose_errors.pose_error_rms`,
    translation = RMS error length / √3, rotation from Euler-angle
    differences) and the RMS of the Euclidean position error and of the
    geodesic rotation angle
-   (:func:`~linkcal.calibration.pose_errors.pose_error_distance_angle_rms`);
+   (:func:`~linkcal.kinematics.pose_errors.pose_error_distance_angle_rms`);
 5. parameters that end on a bound (they have no standard deviation: JSON
    ``null``), and parameters whose standard deviation exceeds their bound
    (not identified by these poses).
@@ -40,7 +40,7 @@ import pandas as pd
 
 from linkcal.calibration.fit import (DEFAULT_ROTATION_WEIGHT, CalibrationResult, RankDeficientError, calibrate,
                                      chain_with_values, check_bounds, pose_residuals)
-from linkcal.calibration.pose_errors import (pose_error_components, pose_error_distance_angle_rms,
+from linkcal.kinematics.pose_errors import (pose_error_components, pose_error_distance_angle_rms,
                                               pose_error_rms, position_distance, rotation_error)
 from linkcal.errors import InputError
 from linkcal.files import json_scalar

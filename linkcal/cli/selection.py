@@ -69,7 +69,8 @@ def _identification_warnings(chain, q, pool, selected, measurement) -> list[str]
 
 
 def _command_select(args) -> int:
-    from linkcal.selection.search import draw_pool, pool_generator, pose_information, search_evaluations, select
+    from linkcal.selection.search import draw_pool, pool_generator, pose_information, search_evaluations
+    from linkcal.selection.select import select
 
     chain = chain_from_args(args)
     candidates, origin, default_pool = _candidate_pool(args, chain)

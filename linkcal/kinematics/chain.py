@@ -22,7 +22,7 @@ import numpy as np
 from linkcal.errors import FourBarAssemblyError
 from linkcal.kinematics import fourbar
 from linkcal.kinematics.parameters import ParameterSet
-from linkcal.kinematics.transforms import axis_transform, link_transform, pose6_transform
+from linkcal.kinematics.transforms import axis_transform, link_transform, markers_from_tool2world, pose6_transform
 
 __all__ = ["Term", "LinkRow", "Closure", "Chain", "POSE6_KEYS", "LINK_KEYS", "CLOSURE_TYPES",
            "axis_factors", "pose6_factors"]
@@ -384,8 +384,6 @@ class Chain:
         """World positions of the tool's tracker markers, ``(N, n_markers, 3)``."""
         if not self.markers:
             raise ValueError(f"chain {self.name!r} defines no tracker markers")
-        from linkcal.measurement.tracker import markers_from_tool2world
-
         return markers_from_tool2world(self.forward(q, p), np.stack(list(self.markers.values())))
 
 

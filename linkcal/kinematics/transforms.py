@@ -25,6 +25,7 @@ __all__ = [
     "check_transform",
     "euler_zyx_from_transform",
     "transform_from_position_euler_zyx",
+    "markers_from_tool2world",
 ]
 
 
@@ -185,3 +186,14 @@ def transform_from_position_euler_zyx(position, euler_zyx) -> np.ndarray:
         position[..., 0], position[..., 1], position[..., 2],
         euler_zyx[..., 0], euler_zyx[..., 1], euler_zyx[..., 2],
     )
+
+
+def markers_from_tool2world(tool2world, markers_tool) -> np.ndarray:
+    """World positions ``(N, M, 3)`` of points fixed in the tool (its markers) at poses ``(N, 4, 4)``.
+
+    Lives here rather than with the tracker so that a chain can place its markers without the
+    measurement layer (:meth:`linkcal.kinematics.chain.Chain.marker_positions`).
+    """
+    tool2world = np.asarray(tool2world, dtype=float)
+    markers_tool = np.asarray(markers_tool, dtype=float)
+    return np.einsum("nij,mj->nmi", tool2world[..., :3, :3], markers_tool) + tool2world[:, None, :3, 3]

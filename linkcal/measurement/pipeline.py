@@ -37,7 +37,7 @@ from linkcal.measurement.logs import (ENCODER_FILE, MISSING, OK, OUT_OF_VOLUME, 
 from linkcal.measurement.filtering import SCREEN_MADS, SCREEN_REASON, error_cutoffs
 from linkcal.measurement.poses import PoseSet
 from linkcal.measurement.tracker import tool2world_from_quaternion
-from linkcal.calibration.pose_errors import (pose_error_components, pose_error_rms, rotation_error,
+from linkcal.kinematics.pose_errors import (pose_error_components, pose_error_rms, rotation_error,
                                               translation_error)
 
 __all__ = ["PoseSet", "Pairing", "FilterResult", "MeasurementReport", "REASONS", "PAIRINGS",

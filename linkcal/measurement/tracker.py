@@ -18,6 +18,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from linkcal.kinematics.transforms import markers_from_tool2world
+
 __all__ = ["END_EFFECTOR_TOOL", "REFERENCE_TOOL", "REFERENCE_MARKERS", "check_markers",
            "tool2world_from_markers_cross", "tool2world_from_markers_lstsq", "tool2world_from_markers",
            "fit_rms", "markers_from_tool2world", "quaternion_from_tool2world",
@@ -112,13 +114,6 @@ def tool2world_from_markers(markers_world, markers_tool, method: str = "lstsq") 
     if method == "lstsq":
         return tool2world_from_markers_lstsq(markers_world, markers_tool)
     raise ValueError(f"unknown tool-fit method {method!r}; use one of {FIT_METHODS}")
-
-
-def markers_from_tool2world(tool2world, markers_tool) -> np.ndarray:
-    """World positions ``(N, M, 3)`` of the tool's markers at poses ``(N, 4, 4)``."""
-    tool2world = np.asarray(tool2world, dtype=float)
-    markers_tool = np.asarray(markers_tool, dtype=float)
-    return np.einsum("nij,mj->nmi", tool2world[..., :3, :3], markers_tool) + tool2world[:, None, :3, 3]
 
 
 def fit_rms(markers_world, markers_tool, tool2world) -> np.ndarray:

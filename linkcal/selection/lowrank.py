@@ -34,6 +34,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from linkcal.selection.common import pool_rank
+
 __all__ = ["REFRESH", "pose_factors", "eliminate_log_det", "swap_gains", "exchange_log_det"]
 
 #: the elimination search recomputes its inverse from the summed information every this many removals
@@ -77,11 +79,9 @@ def _whitened(factors, total) -> np.ndarray:
     """``F_k C⁻ᵀ`` with ``C`` the Cholesky factor of ``total``, so that ``W_ab = G_a G_bᵀ``.
 
     Raises :class:`numpy.linalg.LinAlgError` when ``total`` is rank-deficient by the rule of
-    :func:`linkcal.selection.search.pool_rank`: there the determinant is rounding, and the
+    :func:`linkcal.selection.common.pool_rank`: there the determinant is rounding, and the
     callers hand over to the direct evaluation, which ranks such subsets as the searches always have.
     """
-    from linkcal.selection.search import pool_rank
-
     if pool_rank(total[None]) < len(total):
         raise np.linalg.LinAlgError("rank-deficient information")
     inverse_factor = np.linalg.inv(np.linalg.cholesky(total))

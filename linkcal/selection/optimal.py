@@ -50,7 +50,8 @@ import numpy as np
 from linkcal.errors import InputError
 from linkcal.selection.criteria import criteria_from_information
 from linkcal.selection.relaxation import BOUNDED_CRITERIA, linear_bound, relax
-from linkcal.selection.search import _check, _result, exchange_search
+from linkcal.selection.common import check_pool, selection_result
+from linkcal.selection.search import exchange_search
 
 __all__ = ["BOUNDED_CRITERIA", "optimal_search"]
 
@@ -127,7 +128,7 @@ def optimal_search(information, keep: int, criterion: str = "O1", time_limit: fl
         (relaxations solved) and ``seconds``.
     """
     started = time.perf_counter()
-    information, m = _check(information, keep, criterion, convention)
+    information, m = check_pool(information, keep, criterion, convention)
     if criterion not in BOUNDED_CRITERIA:
         raise InputError(f"the optimal search needs a criterion with a concave relaxation bound "
                          f"({' or '.join(BOUNDED_CRITERIA)}), not {criterion}; use the exchange search",
@@ -217,8 +218,8 @@ def optimal_search(information, keep: int, criterion: str = "O1", time_limit: fl
             counter += 1
             heapq.heappush(heap, (-bound, counter, (child_in, child_out, node.weights)))
     open_bound = max((-b for b, _, _ in heap), default=-np.inf)
-    result = _result("optimal", criterion, information, m, best_subset, time.perf_counter() - started, nodes,
-                     convention)
+    result = selection_result("optimal", criterion, information, m, best_subset, time.perf_counter() - started,
+                              nodes, convention)
     final = result.criterion_final
     bound = max(final, criterion_value(open_bound)) if stopped else final
     gap = 1 - final / bound if bound > 0 else 0.0

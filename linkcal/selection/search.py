@@ -23,16 +23,16 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 
-from linkcal.selection.criteria import (CRITERIA, check_convention, check_criterion, criteria_from_information,
-                       criteria_from_singular_values, criteria_of_subsets)
 from linkcal.errors import InputError
+from linkcal.selection.common import SelectionResult, check_pool, pool_rank, selection_result, subset_criterion
+from linkcal.selection.criteria import (CRITERIA, check_convention, check_criterion, criteria_from_information,
+                                        criteria_from_singular_values, criteria_of_subsets)
 
 __all__ = ["SEARCHES", "EXHAUSTIVE_LIMIT", "SelectionResult", "pool_rank", "elimination_search", "random_search",
-           "exhaustive_search", "exchange_search", "relaxation_bound", "select", "naive_criterion",
+           "exhaustive_search", "exchange_search", "relaxation_bound", "naive_criterion",
            "naive_elimination_search", "naive_exhaustive_search", "subset_criterion",
            "elimination_search_batch", "pool_generator", "draw_pool", "pose_information", "search_evaluations",
            "evaluate_subset", "selection_trials"]
@@ -40,82 +40,6 @@ __all__ = ["SEARCHES", "EXHAUSTIVE_LIMIT", "SelectionResult", "pool_rank", "elim
 SEARCHES = ("elimination", "random", "exhaustive", "exchange", "optimal")
 #: the largest number of subsets :func:`exhaustive_search` agrees to enumerate
 EXHAUSTIVE_LIMIT = 50_000_000
-
-
-@dataclass
-class SelectionResult:
-    """Poses chosen by a search (0-based indices into the pool, sorted).
-
-    ``criterion_initial`` is the criterion of the whole pool and
-    ``criterion_final`` that of the selected poses; ``extra`` holds
-    search-specific details (``removed_in_order`` for the elimination search,
-    ``first_subset_value`` for the exhaustive search, ``rounds`` for the
-    exchange search).
-    """
-
-    search: str
-    criterion: str
-    selected: np.ndarray
-    not_selected: np.ndarray
-    criterion_initial: float
-    criterion_final: float
-    seconds: float
-    evaluations: int
-    convention: str = "jacobian"
-    extra: dict = field(default_factory=dict)
-
-    def as_dict(self) -> dict:
-        """JSON-ready, with 1-based pose numbers as in the thesis's tables."""
-        out = {"search": self.search, "criterion": self.criterion, "convention": self.convention,
-               "selected": (self.selected + 1).tolist(), "not_selected": (self.not_selected + 1).tolist(),
-               "criterion_initial": self.criterion_initial, "criterion_final": self.criterion_final,
-               "seconds": self.seconds, "evaluations": self.evaluations}
-        if "removed_in_order" in self.extra:
-            out["removed_in_order"] = (np.asarray(self.extra["removed_in_order"]) + 1).tolist()
-        out |= {key: self.extra[key] for key in ("optimal", "bound", "gap", "nodes") if key in self.extra}
-        return out
-
-
-def pool_rank(information, rtol: float = 1e-9) -> int:
-    """Rank of the Jacobian of the whole pool (the m of the criteria): σ counts if σ > tol·σmax.
-
-    The information matrix JᵀJ resolves σ only down to about √(n·eps)·σmax
-    (its eigenvalues σ² carry rounding of eps·σmax²), so the tolerance is
-    ``max(rtol, √(n·eps))``; below it a dependent column would count as rank.
-    """
-    total = np.asarray(information, dtype=float).sum(axis=0)
-    eigenvalues = np.linalg.eigvalsh(total)
-    floor = eigenvalues.max() * max(rtol**2, len(total) * np.finfo(float).eps)
-    return int(np.sum(eigenvalues > floor)) if eigenvalues.max() > 0 else 0
-
-
-def _check(information, keep: int, criterion: str, convention: str) -> tuple[np.ndarray, int]:
-    information = np.asarray(information, dtype=float)
-    check_criterion(criterion)
-    check_convention(convention)
-    if information.ndim != 3 or information.shape[1] != information.shape[2]:
-        raise InputError(f"expected per-pose information matrices (N, n, n), got shape {information.shape}")
-    if not 0 < keep <= len(information):
-        raise InputError(f"cannot keep {keep} of {len(information)} poses", "--keep")
-    m = pool_rank(information)
-    if m == 0:
-        raise InputError("the pool's Jacobian is zero: no pose carries information")
-    return information, m
-
-
-def subset_criterion(information, subset, criterion: str, m: int, convention: str = "jacobian") -> float:
-    """The criterion of one subset (integer indices) of the pool."""
-    total = np.asarray(information)[np.asarray(subset, dtype=int)].sum(axis=0)
-    return float(criteria_from_information(total, m, convention)[criterion])
-
-
-def _result(search, criterion, information, m, selected, seconds, evaluations, convention, **extra):
-    selected = np.sort(np.asarray(selected, dtype=int))
-    pool = np.arange(len(information))
-    return SelectionResult(search, criterion, selected, np.setdiff1d(pool, selected),
-                           subset_criterion(information, pool, criterion, m, convention),
-                           subset_criterion(information, selected, criterion, m, convention),
-                           seconds, evaluations, convention, extra)
 
 
 def elimination_search(information, keep: int, criterion: str = "O1",
@@ -134,10 +58,10 @@ def elimination_search(information, keep: int, criterion: str = "O1",
     poses, first removed first (thesis Table 6.6).
     """
     start = time.perf_counter()
-    information, m = _check(information, keep, criterion, convention)
+    information, m = check_pool(information, keep, criterion, convention)
     current, order_removed, evaluations = _eliminate(information, keep, criterion, m, convention, low_rank)
-    return _result("elimination", criterion, information, m, current, time.perf_counter() - start,
-                   evaluations, convention, removed_in_order=np.array(order_removed, dtype=int))
+    return selection_result("elimination", criterion, information, m, current, time.perf_counter() - start,
+                            evaluations, convention, removed_in_order=np.array(order_removed, dtype=int))
 
 
 def _eliminate(information, keep: int, criterion: str, m: int, convention: str, low_rank: bool, factors=None):
@@ -178,7 +102,7 @@ def random_search(information, keep: int, criterion: str = "O1", iterations: int
     with the smallest (a uniformly random subset).
     """
     start = time.perf_counter()
-    information, m = _check(information, keep, criterion, convention)
+    information, m = check_pool(information, keep, criterion, convention)
     if iterations < 1:
         raise InputError("the random search needs at least one iteration", "--iterations")
     rng = np.random.default_rng(0) if rng is None else rng
@@ -193,8 +117,8 @@ def random_search(information, keep: int, criterion: str = "O1", iterations: int
         if values[i] > best_value:
             best_value, best = values[i], subsets[i]
         done += size
-    return _result("random", criterion, information, m, best, time.perf_counter() - start, iterations,
-                   convention)
+    return selection_result("random", criterion, information, m, best, time.perf_counter() - start, iterations,
+                            convention)
 
 
 def exhaustive_search(information, keep: int, criterion: str = "O1", batch: int = 8192,
@@ -220,7 +144,7 @@ def exhaustive_search(information, keep: int, criterion: str = "O1", batch: int 
     from linkcal.selection.exhaustive import exhaustive_chunk, exhaustive_distributed
 
     start = time.perf_counter()
-    information, m = _check(information, keep, criterion, convention)
+    information, m = check_pool(information, keep, criterion, convention)
     n = len(information)
     count = math.comb(n, keep)
     if count > EXHAUSTIVE_LIMIT:
@@ -234,8 +158,8 @@ def exhaustive_search(information, keep: int, criterion: str = "O1", batch: int 
         best = exhaustive_distributed(information, keep, m, wanted, convention, scheduler)
     seconds = time.perf_counter() - start
     first = criteria_from_information(information[:keep].sum(axis=0), m, convention)
-    results = {c: _result("exhaustive", c, information, m, np.setdiff1d(np.arange(n), best[c][2]),
-                          seconds, best["evaluated"], convention, first_subset_value=float(first[c]))
+    results = {c: selection_result("exhaustive", c, information, m, np.setdiff1d(np.arange(n), best[c][2]),
+                                   seconds, best["evaluated"], convention, first_subset_value=float(first[c]))
                for c in wanted}
     return results if all_criteria else results[criterion]
 
@@ -255,7 +179,7 @@ def exchange_search(information, keep: int, criterion: str = "O1", start=None, m
     swap improves the criterion by a relative 1e-12 or less.
     """
     timer = time.perf_counter()
-    information, m = _check(information, keep, criterion, convention)
+    information, m = check_pool(information, keep, criterion, convention)
     n = len(information)
     fast = low_rank and _log_det_exact(criterion, information, m)
     if fast:
@@ -294,8 +218,8 @@ def exchange_search(information, keep: int, criterion: str = "O1", start=None, m
         total = trial[i, j]
         current = values[i, j]
         selected = np.sort(np.concatenate([np.delete(selected, i), [outside[j]]]))
-    return _result("exchange", criterion, information, m, selected, time.perf_counter() - timer,
-                   evaluations, convention, rounds=rounds)
+    return selection_result("exchange", criterion, information, m, selected, time.perf_counter() - timer,
+                            evaluations, convention, rounds=rounds)
 
 
 def relaxation_bound(information, keep: int, convention: str = "jacobian", iterations: int = 20000,
@@ -368,57 +292,6 @@ def relaxation_bound(information, keep: int, convention: str = "jacobian", itera
     return {"log_det_relaxed": log_det, "gap": gap, "log_det_bound": log_det + gap,
             "O1_bound": o1(log_det + gap), "O1_relaxed": o1(log_det), "weights": np.clip(weights, 0.0, 1.0),
             "iterations": iteration, "convention": convention}
-
-
-def select(information, keep: int, criterion: str = "O1", search: str = "elimination",
-           iterations: int = 100, rng: np.random.Generator | None = None,
-           convention: str = "jacobian", time_limit: float | None = None,
-           scheduler: str | None = None) -> SelectionResult:
-    """Choose ``keep`` of N candidate poses that maximise an observability criterion (thesis 6.2, 6.3).
-
-    Parameters
-    ----------
-    information : (N, n, n) array
-        Per-pose information matrices JᵢᵀJᵢ of the free parameters (:func:`pose_information`).
-    keep : int
-        Poses to select, 1 ≤ keep ≤ N.
-    criterion : {"O1", "O2", "O3", "O4", "O5"}
-        The observability index to maximise (thesis 6.2; O1 the geometric mean of the singular values).
-    search : {"elimination", "random", "exhaustive", "exchange", "optimal"}
-        ``SEARCHES``: the thesis's elimination search (default), the best of ``iterations`` random
-        subsets, all subsets, a pairwise exchange, or branch and bound that proves its subset optimal
-        (O1 and O3 only).
-    iterations : int
-        Random subsets of the random search.
-    rng : numpy.random.Generator, optional
-        Draws the random search's subsets.
-    convention : {"jacobian", "thesis"}
-        How the criteria scale with the number of rows (``linkcal.selection.criteria``).
-    time_limit : float, optional
-        Seconds for the optimal search; it then returns the best subset found with its proven gap.
-    scheduler : str, optional
-        A Dask scheduler's address for the exhaustive search (chunks of subsets run on the cluster).
-
-    Returns
-    -------
-    SelectionResult
-        ``selected`` (keep,) and ``not_selected`` 0-based pose indices, sorted; the criterion of the
-        pool and of the subset; ``extra`` with search details (``optimal``, ``bound``, ``gap``,
-        ``nodes`` for the optimal search).
-    """
-    if search == "elimination":
-        return elimination_search(information, keep, criterion, convention)
-    if search == "random":
-        return random_search(information, keep, criterion, iterations, rng, convention)
-    if search == "exhaustive":
-        return exhaustive_search(information, keep, criterion, convention=convention, scheduler=scheduler)
-    if search == "exchange":
-        return exchange_search(information, keep, criterion, convention=convention)
-    if search == "optimal":
-        from linkcal.selection.optimal import optimal_search
-
-        return optimal_search(information, keep, criterion, time_limit, convention)
-    raise InputError(f"unknown search {search!r}; use one of {', '.join(SEARCHES)}", "--search")
 
 
 # ------------------------------------------------------------------ naive baselines

@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from linkcal.calibration.pose_errors import pose_error_components, pose_error_rms
+from linkcal.kinematics.pose_errors import pose_error_components, pose_error_rms
 from linkcal.kinematics.chain import Chain
 from linkcal.measurement.logs import ENCODER_FILE, TRACKER_FILE, read_tracker_log
 from linkcal.measurement.pipeline import prepare_poses_from_logs

@@ -56,7 +56,7 @@ from linkcal.kinematics.chainfile import load_chain
 from linkcal.selection.criteria import CRITERIA, check_convention, criteria_from_information, information_matrices
 from linkcal.thesis.models import DATA_DIR, load_thesis_table
 from linkcal.errors import InputError
-from linkcal.calibration.pose_errors import wrap_angle
+from linkcal.kinematics.pose_errors import wrap_angle
 from linkcal.selection.search import elimination_search_batch
 
 __all__ = ["PLANAR_CHAIN_FILE", "QUANTITIES", "RMS_DEFINITIONS", "JACOBIAN_ROWS", "MINIMUM_POSES",
