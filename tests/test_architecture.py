@@ -1,4 +1,5 @@
-"""The layout is the architecture: the core never imports the thesis's material, the book or the CLI."""
+"""The layout is the architecture: the core never imports the thesis's material, the book or the CLI; every
+import runs down the layer order or stays inside its package, and no modules import each other in a circle."""
 
 from __future__ import annotations
 
@@ -37,6 +38,154 @@ def imported_names(path: Path) -> set[str]:
             names.add(node.module or "")
             names |= {f"{node.module}.{alias.name}" for alias in node.names}
     return names
+
+
+#: the layers, bottom first; an import may run down the order or stay inside its own package, never up. Packages
+#: in one layer stand beside each other and import neither the other: selection and calibration both build on
+#: identification and measurement, and neither needs the other. "foundation" is the package's top-level modules
+#: (errors, files, YAML input, and ``linkcal`` itself, whose public names load their modules by name on use).
+LAYERS = (("foundation",), ("kinematics",), ("identification",), ("measurement",), ("selection", "calibration"),
+          ("thesis",), ("book",), ("cli",))
+#: imports allowed against the order, each with its reason; the test below fails once one is no longer made
+KNOWN_EXCEPTIONS = {
+    # the calibration study harness (evaluate_subset, selection_trials) belongs in linkcal.thesis (issue 24);
+    # chapter 6 uses it where it is, so it moves with the chapter's rework
+    ("linkcal.selection.search", "linkcal.calibration.fit"),
+}
+
+
+def module_name(path: Path, root: Path = PACKAGE.parent) -> str:
+    parts = path.relative_to(root).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def package_modules(package: Path = PACKAGE) -> dict[str, Path]:
+    """Every module of the package by dotted name (a package by its own name: its ``__init__``)."""
+    return {module_name(path, package.parent): path for path in sorted(package.rglob("*.py"))}
+
+
+def imported_modules(source: str, modules) -> set[str]:
+    """The modules of ``modules`` that ``source`` imports anywhere (functions included).
+
+    ``from P import name`` imports the module ``P.name`` when there is one, else ``P`` (an attribute of it).
+    """
+    found = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            found |= {alias.name for alias in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            for alias in node.names:
+                found.add(f"{node.module}.{alias.name}" if f"{node.module}.{alias.name}" in modules else node.module)
+    return found & set(modules)
+
+
+def import_graph(modules: dict[str, Path]) -> dict[str, set[str]]:
+    return {name: imported_modules(path.read_text(encoding="utf-8"), modules) - {name}
+            for name, path in modules.items()}
+
+
+def group(module: str) -> str:
+    """The package a module belongs to for the layer order: ``kinematics``, ..., or ``foundation``."""
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 and any(parts[1] in layer for layer in LAYERS) else "foundation"
+
+
+def rank(module: str) -> int:
+    return next(i for i, layer in enumerate(LAYERS) if group(module) in layer)
+
+
+def layer_violations(graph: dict[str, set[str]], allowed=frozenset()) -> list[str]:
+    """Every import that runs up the layer order or across to a package beside its own."""
+    wrong = []
+    for importer, imported in sorted(graph.items()):
+        for target in sorted(imported):
+            if (importer, target) in allowed or group(importer) == group(target):
+                continue
+            if rank(target) > rank(importer):
+                wrong.append(f"{importer} imports {target}: {group(target)} is above {group(importer)}")
+            elif rank(target) == rank(importer):
+                wrong.append(f"{importer} imports {target}: {group(target)} stands beside {group(importer)}")
+    return wrong
+
+
+def import_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The groups of modules that reach each other by imports (each a circle, sorted), smallest first."""
+    reach = {}
+    for start in graph:
+        seen, todo = set(), list(graph[start])
+        while todo:
+            module = todo.pop()
+            if module not in seen:
+                seen.add(module)
+                todo += graph.get(module, ())
+        reach[start] = seen
+    circles = {tuple(sorted(m for m in graph if m == start or (m in reach[start] and start in reach[m])))
+               for start in graph if start in reach[start]}
+    return sorted((list(c) for c in circles), key=lambda c: (len(c), c))
+
+
+def test_every_import_runs_down_the_layer_order():
+    assert layer_violations(import_graph(package_modules()), KNOWN_EXCEPTIONS) == []
+
+
+def test_no_modules_import_each_other_in_a_circle():
+    assert import_cycles(import_graph(package_modules())) == []
+
+
+def test_every_known_exception_is_still_an_import_of_the_package():
+    graph = import_graph(package_modules())
+    assert sorted(pair for pair in KNOWN_EXCEPTIONS if pair[1] not in graph.get(pair[0], ())) == []
+
+
+def test_the_layer_check_fails_on_an_import_back_up_or_across():
+    """The arrows issue 24 removed, put back into a synthetic graph, each found; the order itself passes."""
+    clean = {"linkcal.kinematics.chain": {"linkcal.errors", "linkcal.kinematics.transforms"},
+             "linkcal.measurement.pipeline": {"linkcal.kinematics.pose_errors", "linkcal.kinematics.chain"},
+             "linkcal.calibration.fit": {"linkcal.kinematics.pose_errors", "linkcal.measurement.poses"},
+             "linkcal.selection.search": {"linkcal.identification.identifiability"},
+             "linkcal.cli.calibrate": {"linkcal.calibration.workflow", "linkcal.book.bench", "linkcal.thesis.models"},
+             "linkcal.files": {"linkcal.errors"}}
+    assert layer_violations(clean) == []
+    broken = {**clean, "linkcal.kinematics.chain": {"linkcal.measurement.tracker"},
+              "linkcal.measurement.pipeline": {"linkcal.calibration.pose_errors"},
+              "linkcal.selection.search": {"linkcal.calibration.fit"},
+              "linkcal.calibration.fit": {"linkcal.selection.criteria"},
+              "linkcal.files": {"linkcal.thesis.models"}}
+    assert layer_violations(broken) == [
+        "linkcal.calibration.fit imports linkcal.selection.criteria: selection stands beside calibration",
+        "linkcal.files imports linkcal.thesis.models: thesis is above foundation",
+        "linkcal.kinematics.chain imports linkcal.measurement.tracker: measurement is above kinematics",
+        "linkcal.measurement.pipeline imports linkcal.calibration.pose_errors: calibration is above measurement",
+        "linkcal.selection.search imports linkcal.calibration.fit: calibration stands beside selection"]
+    assert layer_violations(broken, {("linkcal.selection.search", "linkcal.calibration.fit")})[-1].startswith(
+        "linkcal.measurement.pipeline")
+
+
+def test_the_cycle_check_fails_on_a_circle_inside_a_package():
+    """Both circles issue 24 found, through a private helper and through a function-level import."""
+    graph = {"linkcal.selection.optimal": {"linkcal.selection.search", "linkcal.selection.common"},
+             "linkcal.selection.search": {"linkcal.selection.optimal", "linkcal.selection.common"},
+             "linkcal.selection.common": set(),
+             "linkcal.book.notebooks": {"linkcal.book.scorecard"},
+             "linkcal.book.scorecard": {"linkcal.book.tables", "linkcal.book.notebooks"},
+             "linkcal.book.tables": set(), "linkcal.book.golden": {"linkcal.book.notebooks"}}
+    assert import_cycles(graph) == [["linkcal.book.notebooks", "linkcal.book.scorecard"],
+                                    ["linkcal.selection.optimal", "linkcal.selection.search"]]
+    graph["linkcal.book.notebooks"] = set()
+    graph["linkcal.selection.search"] = {"linkcal.selection.common"}
+    assert import_cycles(graph) == []
+
+
+def test_the_import_reader_sees_imports_inside_functions_and_modules_named_from_packages():
+    modules = {"linkcal.book", "linkcal.book.scorecard", "linkcal.measurement.tracker", "linkcal.kinematics.chain"}
+    source = ("import numpy as np\n"
+              "from linkcal.book import scorecard\n"
+              "class Chain:\n"
+              "    def marker_positions(self):\n"
+              "        from linkcal.measurement.tracker import markers_from_tool2world\n"
+              "        return markers_from_tool2world\n")
+    assert imported_modules(source, modules) == {"linkcal.book.scorecard", "linkcal.measurement.tracker"}
+    assert imported_modules("from linkcal.book import RECORD\n", modules) == {"linkcal.book"}
 
 
 @pytest.mark.parametrize("path", core_modules(), ids=lambda p: str(p.relative_to(PACKAGE)))
