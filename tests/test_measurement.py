@@ -80,8 +80,27 @@ def test_split_sizes_and_reproducibility():
     again, _ = split_poses(371, np.random.default_rng(0))
     other, _ = split_poses(371, np.random.default_rng(1))
     assert np.array_equal(calibration, again) and not np.array_equal(calibration, other)
-    with pytest.raises(InputError, match="strictly between"):
-        split_poses(10, np.random.default_rng(0), 1.0)
+    everything, nothing = split_poses(10, np.random.default_rng(0), 1.0)
+    assert everything.tolist() == list(range(10)) and nothing.size == 0
+
+
+@pytest.mark.parametrize("fraction", [0.0, -0.5, 1.5, float("nan"), float("inf")])
+def test_every_split_refuses_a_fraction_outside_0_to_1_with_one_message(fraction, capsys):
+    """The pipeline's split, the library's split of a pose set and ``calibrate --split``: one bound, one message."""
+    from linkcal.calibration.workflow import split_pose_set
+
+    poses = PoseSet(np.zeros((10, 2)), np.tile(np.eye(4), (10, 1, 1)), ("j1", "j2"), source="poses.csv")
+    messages = []
+    for split in (lambda: split_poses(10, np.random.default_rng(0), fraction),
+                  lambda: split_pose_set(poses, fraction, np.random.default_rng(0))):
+        with pytest.raises(InputError) as error:
+            split()
+        messages.append(error.value.message)
+    assert messages == [messages[0]] * 2 and "0 < F <= 1" in messages[0]
+    if np.isfinite(fraction):  # the command line's number grammar refuses the others before any split
+        assert main(["calibrate", "--model", "1", "--data", str(SET1), "--split", str(fraction)]) == 2
+        err = capsys.readouterr().err
+        assert "--split" in err and messages[0] in err
 
 
 def test_first_sample_pairing_against_a_pandas_groupby():

@@ -52,6 +52,7 @@ from linkcal.kinematics.frames import (ROTATION_KEYS, TRANSLATION_KEYS, frame_pa
                                        partly_held, regular_frames, regular_values)
 from linkcal.kinematics.units import ANGLE, DISPLAY_UNIT, LENGTH, to_display
 from linkcal.measurement.filtering import CUTOFF_FACTOR, error_cutoffs
+from linkcal.measurement.pipeline import split_poses
 
 if TYPE_CHECKING:  # the pose-set container lives in the measurement package
     from linkcal.measurement.poses import PoseSet
@@ -97,8 +98,8 @@ def split_pose_set(poses: "PoseSet", fraction: float, rng: np.random.Generator):
     """A random split into calibration and verification poses (thesis 5.2.2).
 
     ``round(fraction · N)`` poses drawn without replacement by ``rng``
-    calibrate, the rest verify (the same draw as
-    ``linkcal.measurement.pipeline.split_poses``); both keep the input order.
+    calibrate, the rest verify (the draw and the checks of
+    :func:`linkcal.measurement.pipeline.split_poses`); both keep the input order.
 
     Parameters
     ----------
@@ -119,21 +120,10 @@ def split_pose_set(poses: "PoseSet", fraction: float, rng: np.random.Generator):
     InputError
         When the fraction is out of range or leaves either part empty.
     """
-    fraction = float(fraction)
-    if not (np.isfinite(fraction) and 0 < fraction <= 1):
-        raise InputError(f"the calibration fraction must lie in (0, 1], got {fraction:g}", poses.source)
-    n = len(poses)
-    if fraction == 1:
-        if n == 0:
-            raise InputError("no poses to calibrate on", poses.source)
+    calibration, verification = split_poses(len(poses), rng, fraction, poses.source, option=poses.source)
+    if len(verification) == 0:
         return poses, None
-    order = rng.permutation(n)
-    n_calibration = int(round(fraction * n))
-    if n_calibration == 0 or n_calibration == n:
-        part = "calibration" if n_calibration == 0 else "verification"
-        raise InputError(f"a calibration fraction of {fraction:g} of {n} poses leaves no {part} pose",
-                         poses.source)
-    return poses.subset(np.sort(order[:n_calibration])), poses.subset(np.sort(order[n_calibration:]))
+    return poses.subset(calibration), poses.subset(verification)
 
 
 def error_cutoff_filter(poses: "PoseSet", chain: Chain, cutoff_factor: float = CUTOFF_FACTOR, p=None) -> np.ndarray:

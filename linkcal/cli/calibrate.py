@@ -42,9 +42,9 @@ def _resolve_split(args) -> float:
     split = args.split
     if split is None:
         return 1.0 if args.verify is not None else DEFAULT_SPLIT
-    if not (np.isfinite(split) and 0 < split <= 1):
-        raise InputError(f"must satisfy 0 < F <= 1, got {split:g}", "--split")
-    return split
+    from linkcal.measurement.pipeline import check_calibration_fraction
+
+    return check_calibration_fraction(split, "--split")
 
 
 def _filter(poses, chain, register: bool):

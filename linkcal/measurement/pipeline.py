@@ -43,7 +43,7 @@ from linkcal.kinematics.pose_errors import (pose_error_components, pose_error_rm
 __all__ = ["PoseSet", "Pairing", "FilterResult", "MeasurementReport", "REASONS", "PAIRINGS",
            "joint_angles", "pair_first_sample", "pair_interpolated", "encoder_clock", "tracker_clock",
            "estimate_clock_offset", "pose_set", "filter_poses", "SCREEN_MADS", "SCREEN_REASON",
-           "check_clock", "split_poses", "prepare_poses",
+           "check_clock", "check_calibration_fraction", "split_poses", "prepare_poses",
            "prepare_poses_from_logs", "load_set", "first_frame_per_second"]
 
 #: ways to pair encoder samples with tracker frames
@@ -374,19 +374,37 @@ def filter_poses(poses: PoseSet, chain: Chain, p=None, indicator_cutoff: float =
                         float(rotation_screen))
 
 
-def split_poses(n: int, rng: np.random.Generator, calibration_fraction: float = 0.7, source: str = "the kept poses"):
+def check_calibration_fraction(fraction: float, option: str | None = "--calibration-fraction") -> float:
+    """The share of poses that calibrate, checked where it enters: finite and ``0 < fraction ≤ 1``.
+
+    The one bound every split uses (:func:`split_poses`, :func:`linkcal.calibration.workflow.split_pose_set`,
+    ``linkcal calibrate --split``); 1 calibrates on every pose and leaves none to verify.
+    """
+    fraction = float(fraction)
+    if not (np.isfinite(fraction) and 0 < fraction <= 1):
+        raise InputError(f"the calibration fraction must satisfy 0 < F <= 1, got {fraction:g}", option)
+    return fraction
+
+
+def split_poses(n: int, rng: np.random.Generator, calibration_fraction: float = 0.7, source: str = "the kept poses",
+                option: str | None = "--calibration-fraction"):
     """A random split of ``n`` poses: ``(calibration_indices, verification_indices)`` (thesis 5.2.2).
 
     ``round(calibration_fraction · n)`` poses, drawn without replacement by
     ``rng``, go to calibration; the rest verify. Indices come back sorted.
+    A fraction of 1 calibrates on all ``n`` (no draw; no verification indices);
+    any other fraction that leaves either part empty is an error naming ``source``.
+    ``option`` names the setting in the error of a fraction out of range.
     """
-    if not 0 < calibration_fraction < 1:
-        raise InputError(f"the calibration fraction must lie strictly between 0 and 1, got "
-                         f"{calibration_fraction}", "--calibration-fraction")
+    calibration_fraction = check_calibration_fraction(calibration_fraction, option)
+    if calibration_fraction == 1:
+        if n == 0:
+            raise InputError("no poses to calibrate on", source)
+        return np.arange(n), np.arange(0)
     order = rng.permutation(n)
     n_calibration = int(round(calibration_fraction * n))
     if not 0 < n_calibration < n:
-        raise InputError(f"a split of {n} pose(s) with calibration fraction {calibration_fraction:g} leaves no "
+        raise InputError(f"a calibration fraction of {calibration_fraction:g} of {n} poses leaves no "
                          f"{'calibration' if n_calibration == 0 else 'verification'} pose", source)
     return np.sort(order[:n_calibration]), np.sort(order[n_calibration:])
 
