@@ -6,13 +6,13 @@ The core, which a lab imports for its own robot:
 
 - :mod:`linkcal.kinematics`: transforms and the DH / MDH link transform (thesis eq. 3.10), units, named
   parameters, chains as data with vectorised forward kinematics, chain files (read and write), four-bar
-  closures (thesis 3.3), sympy models
+  closures (thesis 3.3), sympy models, pose errors (measured minus predicted poses and their RMS)
 - :mod:`linkcal.identification`: identification Jacobians (the thesis's three methods and an exact one),
   ranks, dependent parameter groups and held-constant sets (thesis chapter 4)
 - :mod:`linkcal.measurement`: pose tables, raw encoder and tracker logs, and the pipeline that pairs,
   filters and splits them (thesis chapter 5)
 - :mod:`linkcal.selection`: observability criteria and pose-selection searches (thesis chapter 6)
-- :mod:`linkcal.calibration`: pose errors, bounded least-squares calibration with uncertainties, and the
+- :mod:`linkcal.calibration`: bounded least-squares calibration with uncertainties, and the
   calibrate-and-verify workflow (thesis chapter 7)
 
 Apart from the core, and never imported by it:

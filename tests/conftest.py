@@ -25,7 +25,12 @@ def random_joints(rng, n):
     return rng.uniform(-limits, limits, size=(n, 4))
 
 
-def perturbed_parameters(chain, rng, fraction=0.5):
-    """A parameter vector moved off nominal by up to ``fraction`` of each bound."""
-    p = chain.parameters
-    return p.nominal + rng.uniform(-fraction, fraction, len(p)) * p.bound
+def perturbed_parameters(chain, rng, fraction=0.5, held=()):
+    """Nominal values with every parameter but ``held`` moved within ± ``fraction`` of its bound.
+
+    The library's perturbed start (:func:`linkcal.calibration.workflow.perturbed_start`), the truth of
+    the tests' synthetic measurements; ``held`` defaults to none, whatever the chain holds.
+    """
+    from linkcal.calibration.workflow import perturbed_start
+
+    return perturbed_start(chain.parameters.with_held(held), rng, fraction)

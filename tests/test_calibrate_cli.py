@@ -16,11 +16,12 @@ import pandas as pd
 import pytest
 from scipy.spatial.transform import Rotation
 
-from linkcal.calibration.workflow import perturbed_start
 from linkcal.cli import main
 from linkcal.kinematics.chainfile import load_chain
 from linkcal.kinematics.units import to_display
 from linkcal.thesis.models import DATA_DIR
+
+from conftest import perturbed_parameters
 
 TEXTBOOK = DATA_DIR / "models" / "textbook"
 POSITION_NOISE, ROTATION_NOISE = 5e-5, 5e-5
@@ -77,11 +78,6 @@ def auto_held(capsys, chain_file, table, measurement):
     return strict_json(out)["held_auto"]
 
 
-def perturbed(chain, held, rng, fraction=0.5):
-    """The truth: nominal values with every parameter but ``held`` moved within ± ``fraction`` of its bound."""
-    return perturbed_start(chain.parameters.with_held(held), rng, fraction)
-
-
 def assert_recovered(report, chain, truth):
     p = chain.parameters
     for row in report["parameters"]:
@@ -109,7 +105,7 @@ def calibrate_from_truth(capsys, tmp_path, chain_file, rng, n, measurement="pose
     q, tool2world = measure(chain, chain.parameters.nominal, rng, n)
     probe = write_table(tmp_path / "probe.csv", chain, q, tool2world, measurement)
     held = auto_held(capsys, chain_file, probe, measurement)
-    truth = perturbed(chain, held, rng)
+    truth = perturbed_parameters(chain, rng, held=held)
     q, tool2world = measure(chain, truth, rng, n)
     table = write_table(tmp_path / "poses.csv", chain, q, tool2world, measurement,
                         ids=[f"r{i}" for i in range(n)])
@@ -157,7 +153,7 @@ def test_prismatic_joint_with_a_separate_verification_table(capsys, tmp_path, rn
     q, tool2world = measure(chain, chain.parameters.nominal, rng, 60)
     held = auto_held(capsys, chain_file, write_table(tmp_path / "probe.csv", chain, q, tool2world), "pose")
     assert len(held) == 37 - 28  # thesis eq. 2.1 with one prismatic joint
-    truth = perturbed(chain, held, rng)
+    truth = perturbed_parameters(chain, rng, held=held)
     calibration = write_table(tmp_path / "calibration.csv", chain, *measure(chain, truth, rng, 60))
     verification = write_table(tmp_path / "verification.csv", chain, *measure(chain, truth, rng, 25),
                                ids=[f"v{i}" for i in range(25)])

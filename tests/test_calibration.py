@@ -5,23 +5,17 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from linkcal.calibration.fit import RankDeficientError, calibrate, geodesic_errors, parameter_covariance
+from linkcal.calibration.workflow import perturbed_start
 from linkcal.kinematics.pose_errors import pose_error_components
 
-from conftest import random_joints
-
-
-def true_values(chain, rng, fraction=0.5):
-    p = chain.parameters
-    values = p.nominal.copy()
-    values[p.free] += rng.uniform(-fraction, fraction, p.free.sum()) * p.bound[p.free]
-    return values
+from conftest import perturbed_parameters, random_joints
 
 
 @pytest.mark.parametrize("n,objective", [(1, "thesis"), (2, "pose"), (3, "pose"), (4, "thesis")])
 def test_noise_free_poses_recover_the_true_parameters(models, rng, n, objective):
     chain = models[n]
     q = random_joints(rng, 60)
-    truth = true_values(chain, rng)
+    truth = perturbed_start(chain.parameters, rng, 0.5)
     result = calibrate(chain, q, chain.forward(q, truth), objective=objective)
     assert result.success
     np.testing.assert_allclose(result.values, truth, atol=1e-8)
@@ -32,7 +26,7 @@ def test_noise_free_poses_recover_the_true_parameters(models, rng, n, objective)
 def test_thesis_objective_is_sum_of_squared_component_rms(models, rng):
     chain = models[1]
     q = random_joints(rng, 40)
-    measured = chain.forward(q, true_values(chain, rng))
+    measured = chain.forward(q, perturbed_start(chain.parameters, rng, 0.5))
     result = calibrate(chain, q, measured, objective="thesis", max_evaluations=2)
     errors = pose_error_components(measured, chain.forward(q, result.values))
     v = np.sqrt(np.mean(errors**2, axis=0))  # RMS of each of the six components (thesis 7.2)
@@ -42,14 +36,22 @@ def test_thesis_objective_is_sum_of_squared_component_rms(models, rng):
     assert result.cost_initial == pytest.approx(float(v0 @ v0), rel=1e-9)
 
 
+def test_an_unknown_method_is_an_error_naming_the_choices(models, rng):
+    """A typo of the solver's name used to run the default solver; it now stops before any fit."""
+    chain = models[1]
+    q = random_joints(rng, 5)
+    with pytest.raises(ValueError, match=r"^unknown method 'tfr'; use one of trf, slsqp$"):
+        calibrate(chain, q, chain.forward(q), method="tfr")
+
+
 def test_perturbed_start_returns_to_the_same_solution(models, rng):
     """Thesis 7.3: with noisy poses, starting away from nominal converges to the same values."""
     chain = models[1]
     q = random_joints(rng, 80)
-    measured = chain.forward(q, true_values(chain, rng))
+    measured = chain.forward(q, perturbed_start(chain.parameters, rng, 0.5))
     measured[:, :3, 3] += rng.normal(scale=1e-3, size=(80, 3))
     first = calibrate(chain, q, measured)
-    start = true_values(chain, rng, fraction=0.4)
+    start = perturbed_start(chain.parameters, rng, 0.4)
     second = calibrate(chain, q, measured, start=start)
     np.testing.assert_allclose(second.values, first.values, atol=1e-7)
 
@@ -111,7 +113,7 @@ def test_standard_deviations_match_monte_carlo_spread(models, rng, rotation_nois
     with unequal translation and rotation noise only the grouped estimate does."""
     chain = models[1]
     q = random_joints(rng, 80)
-    clean = chain.forward(q, true_values(chain, rng))
+    clean = chain.forward(q, perturbed_start(chain.parameters, rng, 0.5))
     estimates, stds = [], []
     for _ in range(30):
         measured = clean.copy()
@@ -250,13 +252,6 @@ def puma():
     return load_chain(PUMA)
 
 
-def free_truth(chain, held, rng, fraction=0.5):
-    """Nominal values with the parameters not in ``held`` moved by up to ``fraction`` of their bound."""
-    from linkcal.calibration.workflow import perturbed_start
-
-    return perturbed_start(chain.parameters.with_held(held), rng, fraction)
-
-
 def test_dependent_free_parameters_stop_before_the_fit_with_their_groups(puma, rng, monkeypatch):
     import linkcal.calibration.workflow as workflow
 
@@ -279,7 +274,7 @@ def test_auto_held_calibration_recovers_the_truth_within_its_standard_deviations
     parameter), and the stds are far smaller than the perturbations (the fit is informative)."""
     probe = calibrate_and_verify(puma, measured_pose_set(puma, rng, 60, puma.parameters.nominal, measurement,
                                                          noise=False), held="auto")
-    truth = free_truth(puma, probe.held_auto, rng)
+    truth = perturbed_parameters(puma, rng, held=probe.held_auto)
     calibration = measured_pose_set(puma, rng, 60, truth, measurement)
     verification = measured_pose_set(puma, rng, 30, truth, measurement)
     # register=False: the truth holds the held parameters at nominal, where registration would move them
@@ -304,7 +299,7 @@ def test_auto_held_calibration_recovers_the_truth_within_its_standard_deviations
 def test_stage_rms_are_the_two_definitions_of_the_calibrated_model(puma, rng):
     held = ["wz", "wrz", "o6", "d6", "a6", "alpha6"]
     chain = replace(puma, parameters=puma.parameters.with_held(held))
-    truth = free_truth(chain, held, rng)
+    truth = perturbed_parameters(chain, rng, held=held)
     poses = measured_pose_set(chain, rng, 40, truth)
     report = calibrate_and_verify(chain, poses)
     predicted = chain.forward(poses.q, report.result.values)
@@ -331,7 +326,7 @@ def test_fewer_residuals_than_free_parameters_is_an_error(puma, rng):
 def test_a_barely_determined_fit_says_so(puma, rng):
     held = ["wz", "wrz", "o6", "d6", "a6", "alpha6"]
     chain = replace(puma, parameters=puma.parameters.with_held(held))
-    poses = measured_pose_set(chain, rng, 7, free_truth(chain, held, rng))  # 42 residuals, 30 parameters
+    poses = measured_pose_set(chain, rng, 7, perturbed_parameters(chain, rng, held=held))  # 42 residuals, 30 parameters
     report = calibrate_and_verify(chain, poses)
     assert report.barely_determined and any("barely determined" in w for w in report.warnings)
     assert report.as_dict()["barely_determined"] is True
@@ -388,7 +383,7 @@ def test_error_cutoff_filter_drops_poses_beyond_two_and_a_half_mean_errors(puma,
 
 
 def test_truth_comparison_of_a_noise_free_calibration(models, rng):
-    from linkcal.calibration.workflow import compare_with_truth, model_errors, perturbed_start, truth_error_rms
+    from linkcal.calibration.workflow import compare_with_truth, model_errors, truth_error_rms
 
     chain = models[2]
     truth_values = perturbed_start(chain.parameters, rng, 0.5)

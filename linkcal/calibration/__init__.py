@@ -1,1 +1,1 @@
-"""Calibration: pose errors, the bounded least-squares fit and its uncertainties (thesis chapter 7)."""
+"""Calibration: the bounded least-squares fit and its uncertainties, and calibrate-and-verify (thesis chapter 7)."""

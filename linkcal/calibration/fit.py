@@ -287,8 +287,8 @@ def calibrate(chain: Chain, q, measured_tool2world, objective: str = DEFAULT_OBJ
         Standard deviations with one residual variance for translations and one for rotations
         (default; metres and radians carry different noise) or one for all, see
         ``parameter_covariance``.
-    method : str
-        The solver (default ``"trf"``, trust-region reflective).
+    method : {"trf", "slsqp"}
+        The solver (``METHODS``; default ``"trf"``, trust-region reflective).
     rotation_weight : float
         Metres one radian of orientation residual counts as (``"pose"`` and ``"thesis"``; default 1).
 
@@ -303,6 +303,8 @@ def calibrate(chain: Chain, q, measured_tool2world, objective: str = DEFAULT_OBJ
         raise ValueError("variance must be 'grouped' or 'pooled'")
     if objective not in OBJECTIVES:
         raise ValueError(f"unknown objective {objective!r}; use one of {', '.join(OBJECTIVES)}")
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
     q = chain.check_joints(q)
     measured = np.asarray(measured_tool2world, dtype=float)
     if measured.shape != (len(q), 4, 4):

@@ -20,9 +20,9 @@ from linkcal.kinematics.chain import Chain
 from linkcal.kinematics.frames import regular_frames
 
 __all__ = ["DEFAULT_RTOL", "DEFAULT_STEP", "DEFAULT_SCHEME", "MEASUREMENT_ROWS", "GROUP_THRESHOLD",
-           "finite_difference_rtol", "measurement_blocks", "report_memory_bytes", "numerical_rank", "null_space",
-           "unidentified_groups", "dependent_relations", "dependent_groups", "removal_test", "propose_held", "IdentifiabilityReport",
-           "identifiability_report", "method_ranks", "rank_versus_step", "serial_minimal_count"]
+           "finite_difference_rtol", "measurement_blocks", "report_memory_bytes", "numerical_rank",
+           "unidentified_groups", "dependent_relations", "dependent_groups", "removal_test", "propose_held",
+           "IdentifiabilityReport", "identifiability_report", "method_ranks", "rank_versus_step", "serial_minimal_count"]
 
 #: default relative singular-value tolerance for ranks of exact Jacobians
 DEFAULT_RTOL = 1e-9
@@ -150,14 +150,6 @@ def _right_singular(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return s, vt
     _, s, vt = np.linalg.svd(matrix, full_matrices=True)
     return np.concatenate([s, np.zeros(matrix.shape[1] - s.size)]), vt
-
-
-def null_space(matrix, rtol: float = DEFAULT_RTOL) -> np.ndarray:
-    """Orthonormal basis ``(n_columns, k)`` of the numerical null space."""
-    matrix = np.asarray(matrix, dtype=float)
-    s, vt = _right_singular(matrix)
-    rank = int(np.sum(s > s[0] * rtol)) if s.size else 0
-    return vt[rank:].T
 
 
 def _reduced_row_echelon(rows: np.ndarray, tolerance: float = 1e-8) -> np.ndarray:

@@ -11,7 +11,7 @@ import re
 
 import numpy as np
 
-__all__ = ["NUMBER_PATTERN", "PLAUSIBLE", "LENGTH", "ANGLE", "TO_SI", "DISPLAY_UNIT", "parse_quantity", "to_display", "from_display"]
+__all__ = ["NUMBER_PATTERN", "PLAUSIBLE", "LENGTH", "ANGLE", "TO_SI", "DISPLAY_UNIT", "parse_quantity", "to_display"]
 
 LENGTH = "length"
 ANGLE = "angle"
@@ -86,9 +86,3 @@ def to_display(values, kinds) -> np.ndarray:
     factor = np.array([1.0 / TO_SI[k][DISPLAY_UNIT[k]] for k in kinds])
     return values * factor
 
-
-def from_display(values, kinds) -> np.ndarray:
-    """Display units (mm, degrees) to SI."""
-    values = np.asarray(values, dtype=float)
-    factor = np.array([TO_SI[k][DISPLAY_UNIT[k]] for k in kinds])
-    return values * factor
