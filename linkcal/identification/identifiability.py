@@ -22,7 +22,8 @@ from linkcal.kinematics.frames import regular_frames
 __all__ = ["DEFAULT_RTOL", "DEFAULT_STEP", "DEFAULT_SCHEME", "MEASUREMENT_ROWS", "GROUP_THRESHOLD",
            "finite_difference_rtol", "measurement_blocks", "report_memory_bytes", "numerical_rank",
            "unidentified_groups", "dependent_relations", "dependent_groups", "removal_test", "propose_held",
-           "IdentifiabilityReport", "identifiability_report", "method_ranks", "rank_versus_step", "serial_minimal_count"]
+           "IdentifiabilityReport", "identifiability_report", "method_ranks", "rank_versus_step",
+           "serial_minimal_count"]
 
 #: default relative singular-value tolerance for ranks of exact Jacobians
 DEFAULT_RTOL = 1e-9

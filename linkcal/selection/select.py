@@ -26,7 +26,8 @@ def select(information, keep: int, criterion: str = "O1", search: str = "elimina
     Parameters
     ----------
     information : (N, n, n) array
-        Per-pose information matrices JᵢᵀJᵢ of the free parameters (:func:`linkcal.selection.search.pose_information`).
+        Per-pose information matrices JᵢᵀJᵢ of the free parameters
+        (:func:`linkcal.selection.search.pose_information`).
     keep : int
         Poses to select, 1 ≤ keep ≤ N.
     criterion : {"O1", "O2", "O3", "O4", "O5"}
