@@ -55,7 +55,7 @@ from linkcal.selection.criteria import CRITERIA, check_convention, criteria_from
 from linkcal.thesis.models import DATA_DIR, load_thesis_table
 from linkcal.errors import InputError
 from linkcal.progress import progress_bar, progress_enabled  # progress_enabled: part of this module's API
-from linkcal.calibration.pose_errors import wrap_angle
+from linkcal.kinematics.pose_errors import wrap_angle
 from linkcal.selection.search import elimination_search_batch
 
 __all__ = ["PLANAR_CHAIN_FILE", "QUANTITIES", "RMS_DEFINITIONS", "JACOBIAN_ROWS", "MINIMUM_POSES",
