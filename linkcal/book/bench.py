@@ -17,7 +17,8 @@ from linkcal.selection.criteria import CRITERIA
 from linkcal.thesis.models import MODELS, load_model
 
 __all__ = ["BenchRecord", "run_benchmarks", "pose_selection_benchmarks", "exhaustive_floor", "selection_scaling",
-           "LAB_SIZE_CASES", "lab_size_pool", "selection_at_lab_sizes"]
+           "LAB_SIZE_CASES", "lab_size_pool", "selection_at_lab_sizes", "LARGE_CALIBRATION_POSES",
+           "large_calibration"]
 
 
 @dataclass
@@ -29,6 +30,8 @@ class BenchRecord:
     note: str = ""
     #: the hardware floor of the same work, same run (a bare batched factorisation of as many matrices)
     floor_seconds: float | None = None
+    #: the peak resident memory of the process that did the work, MB (None when not measured)
+    peak_mb: float | None = None
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -392,9 +395,50 @@ def _naive_planar_pool(case, seed: int, subsets: int | None = None) -> float:
 pose_selection_benchmarks = _pose_selection
 
 
+#: full poses of the large calibration benchmark (issue 25: within 4 GiB)
+LARGE_CALIBRATION_POSES = 100_000
+
+
+def _calibrate_ur5(n_poses: int, seed: int) -> tuple[float, float, int]:
+    """Seconds, peak resident memory (MB) and free parameters of ``calibrate_and_verify`` of the UR5 on
+    ``n_poses`` synthetic full poses; run in a fresh process, so that the peak is this work's."""
+    import resource
+    import time
+
+    from linkcal.calibration.workflow import calibrate_and_verify
+    from linkcal.kinematics.urdf import chain_from_urdf
+    from linkcal.measurement.synthetic import measure_tracker, tracker_truth
+    from linkcal.thesis.models import DATA_DIR
+
+    chain = chain_from_urdf(DATA_DIR / "urdf" / "ur5_robot.urdf", "base_link", "tool0")
+    rng = np.random.default_rng(seed)
+    poses, _ = measure_tracker(chain, tracker_truth(chain, rng), rng, n_poses, measurement="pose")
+    start = time.perf_counter()
+    report = calibrate_and_verify(chain, poses, held="auto")
+    seconds = time.perf_counter() - start
+    peak_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # KiB on Linux
+    return seconds, peak_kib * 1024 / 1e6, report.n_free
+
+
+def large_calibration(seed: int = 0, n_poses: int = LARGE_CALIBRATION_POSES) -> list[BenchRecord]:
+    """``calibrate_and_verify`` of a 6-joint arm (the UR5 as ``chain_from_urdf`` imports it, ``held="auto"``)
+    on ``n_poses`` synthetic full poses (:mod:`linkcal.measurement.synthetic`): time and peak memory,
+    measured in a child process (issue 25's target: within 4 GiB for 100,000 poses)."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        seconds, peak_mb, n_free = pool.submit(_calibrate_ur5, n_poses, seed).result()
+    return [BenchRecord(f"calibration, UR5 (URDF import), {n_poses} full poses, {n_free} free parameters",
+                        seconds, None, None, f"peak resident memory {peak_mb:.0f} MB (target: within 4 GiB)",
+                        peak_mb=peak_mb)]
+
+
 def run_benchmarks(n_poses: int = 120, seed: int = 0, symbolic: bool = False,
-                   lab_sizes: bool = False) -> list[BenchRecord]:
+                   lab_sizes: bool = False, large_calibration_poses: int | None = None) -> list[BenchRecord]:
     """All benchmarks; ``symbolic`` adds the (slow, about a minute) sympy Jacobians, ``lab_sizes`` the
-    pose selection at lab sizes (:func:`selection_at_lab_sizes`, about four minutes)."""
+    pose selection at lab sizes (:func:`selection_at_lab_sizes`, about four minutes),
+    ``large_calibration_poses`` a calibration of that many full poses (:func:`large_calibration`)."""
     return (_forward_kinematics(n_poses, seed) + _identification_jacobians(n_poses, seed, symbolic)
-            + _calibration(seed) + _pose_selection(seed) + (selection_at_lab_sizes(seed) if lab_sizes else []))
+            + _calibration(seed) + _pose_selection(seed) + (selection_at_lab_sizes(seed) if lab_sizes else [])
+            + (large_calibration(seed, large_calibration_poses) if large_calibration_poses else []))

@@ -46,7 +46,8 @@ from linkcal.kinematics.units import DISPLAY_UNIT, to_display
 
 __all__ = ["OBJECTIVES", "DEFAULT_OBJECTIVE", "METHODS", "pose_residuals", "CalibrationResult", "calibrate",
            "parameter_covariance", "RankDeficientError", "check_bounds", "MAX_BOUND_FACTOR",
-           "DEFAULT_ROTATION_WEIGHT"]
+           "DEFAULT_ROTATION_WEIGHT", "WORK_BYTES", "pose_chunks", "forward_bytes_per_pose", "forward_in_chunks",
+           "calibration_memory_bytes"]
 
 OBJECTIVES = ("thesis", "pose", "position")
 DEFAULT_OBJECTIVE = "pose"
@@ -57,6 +58,32 @@ METHODS = ("trf", "slsqp")
 DEFAULT_ROTATION_WEIGHT = 1.0
 #: central-difference step of the residual Jacobian (SI units: m or rad)
 JACOBIAN_STEP = 1e-6
+#: bytes the forward kinematics of one chunk of poses may hold at a time (the residuals, the 2·k
+#: perturbed predictions of the Jacobian, the identification matrix): poses are taken in chunks, so
+#: that these intermediates stay this size for any number of poses, and Ctrl-C is answered between chunks
+WORK_BYTES = 64 * 2**20
+
+
+def forward_bytes_per_pose(chain: Chain) -> int:
+    """Peak bytes of :meth:`Chain.forward` and a residual per pose: every frame twice (the list of
+    products and their stack), a few 4×4 temporaries, and the pose's joint and parameter vectors."""
+    return (2 * (len(chain.links) + 2) + 8) * 16 * 8 + 8 * (chain.n_joints + len(chain.parameters))
+
+
+def pose_chunks(n_poses: int, bytes_per_pose: float, budget: float = WORK_BYTES) -> list[slice]:
+    """Consecutive slices covering ``n_poses`` poses, each needing at most ``budget`` bytes (at least one
+    pose per slice)."""
+    size = max(1, int(budget // max(bytes_per_pose, 1)))
+    return [slice(start, min(start + size, n_poses)) for start in range(0, n_poses, size)]
+
+
+def forward_in_chunks(chain: Chain, q, p=None, budget: float = WORK_BYTES) -> np.ndarray:
+    """``chain.forward(q, p)`` ``(N, 4, 4)``, computed in chunks of poses within ``budget`` bytes."""
+    q = np.asarray(q, dtype=float)
+    out = np.empty((len(q), 4, 4))
+    for chunk in pose_chunks(len(q), forward_bytes_per_pose(chain), budget):
+        out[chunk] = chain.forward(q[chunk], p)
+    return out
 
 
 #: a bound may be at most this many times the scale of its kind: the chain's size (the sum of its
@@ -120,7 +147,8 @@ def geodesic_errors(measured_tool2world, predicted_tool2world) -> np.ndarray:
 
 def pose_residuals(chain: Chain, q, measured_tool2world, p, objective: str = DEFAULT_OBJECTIVE) -> np.ndarray:
     """Per-pose errors ``(N, 6)`` (``(N, 3)`` for ``position``) of the model with parameters ``p``."""
-    return _MeasuredPoses(measured_tool2world, objective).residuals(chain.forward(q, p))
+    p = chain.parameters.nominal if p is None else p
+    return _residuals_in_chunks(chain, chain.check_joints(q), _MeasuredPoses(measured_tool2world, objective), p)
 
 
 class _MeasuredPoses:
@@ -141,6 +169,20 @@ class _MeasuredPoses:
         elif objective == "pose":
             self.quaternion = Rotation.from_matrix(measured[..., :3, :3].reshape(-1, 3, 3)).as_quat()
 
+    def part(self, rows: slice) -> "_MeasuredPoses":
+        """The same conversion of the poses ``rows`` only (no conversion repeated)."""
+        part = object.__new__(_MeasuredPoses)
+        part.objective, part.measured = self.objective, self.measured[rows]
+        for name in ("euler", "quaternion"):
+            if hasattr(self, name):
+                setattr(part, name, getattr(self, name)[rows])
+        return part
+
+    @property
+    def rows(self) -> int:
+        """Residuals per pose."""
+        return 3 if self.objective == "position" else 6
+
     def residuals(self, predicted: np.ndarray, repeats: int = 1) -> np.ndarray:
         """Measured minus predicted for ``repeats`` stacked copies of the poses' predictions."""
         def tiled(a):
@@ -157,15 +199,48 @@ class _MeasuredPoses:
         return np.concatenate([translation, rotation.reshape(predicted.shape[:-2] + (3,))], axis=-1)
 
 
-def _residual_jacobian(chain, q, measured: _MeasuredPoses, p, free_index, step=JACOBIAN_STEP) -> np.ndarray:
-    """d(residuals)/d(free parameters), ``(N·rows, n_free)``, by central differences in one pass."""
+def _residuals_in_chunks(chain, q, measured: _MeasuredPoses, p, budget: float = WORK_BYTES) -> np.ndarray:
+    """Per-pose residuals ``(N, rows)`` of the model with parameters ``p``, in chunks of poses."""
+    out = np.empty((len(q), measured.rows))
+    for chunk in pose_chunks(len(q), forward_bytes_per_pose(chain), budget):
+        out[chunk] = measured.part(chunk).residuals(chain.forward(q[chunk], p))
+    return out
+
+
+def _residual_jacobian(chain, q, measured: _MeasuredPoses, p, free_index, step=JACOBIAN_STEP,
+                       budget: float = WORK_BYTES) -> np.ndarray:
+    """d(residuals)/d(free parameters), ``(N·rows, n_free)``, by central differences.
+
+    Each chunk of poses is evaluated at all 2·k perturbed parameter vectors in one vectorised pass;
+    the chunks hold at most ``budget`` bytes, so the memory is that of the result, not of 2·k·N frames.
+    """
     n, k = len(q), len(free_index)
     shifts = np.zeros((k, len(p)))
     shifts[np.arange(k), free_index] = step
-    q_all = np.tile(q, (2 * k, 1))
-    p_all = np.concatenate([np.repeat(p + shifts, n, axis=0), np.repeat(p - shifts, n, axis=0)])
-    errors = measured.residuals(chain.forward(q_all, p_all), repeats=2 * k).reshape(2, k, -1)
-    return ((errors[0] - errors[1]) / (2 * step)).T
+    perturbed = np.concatenate([p + shifts, p - shifts])
+    out = np.empty((n, measured.rows, k))
+    for chunk in pose_chunks(n, 2 * k * forward_bytes_per_pose(chain), budget):
+        size = chunk.stop - chunk.start
+        q_all = np.tile(q[chunk], (2 * k, 1))
+        p_all = np.repeat(perturbed, size, axis=0)
+        errors = measured.part(chunk).residuals(chain.forward(q_all, p_all), repeats=2 * k)
+        errors = errors.reshape(2, k, size, measured.rows)
+        out[chunk] = ((errors[0] - errors[1]) / (2 * step)).transpose(1, 2, 0)
+    return out.reshape(n * measured.rows, k)
+
+
+def calibration_memory_bytes(chain: Chain, n_poses: int, measurement: str = "pose") -> int:
+    """Estimated peak memory of :func:`linkcal.calibrate_and_verify` on ``n_poses`` poses, bytes.
+
+    The solver's residual Jacobian ``(rows·N, k)`` and the copies that ``least_squares`` (scaled
+    Jacobian, the SVD's left factor), the covariance and the identifiability check keep of it, for
+    every parameter free; the poses themselves and the per-pose frames of the filter, registration
+    and RMS stages; and the fixed chunk budgets (:data:`WORK_BYTES`).
+    """
+    rows = 3 if measurement == "position" else 6
+    jacobian = rows * n_poses * len(chain.parameters) * 8
+    poses = n_poses * (2 * forward_bytes_per_pose(chain) + 8 * 16 * 8)
+    return int(8 * jacobian + poses + 4 * WORK_BYTES)
 
 
 def parameter_covariance(jacobian: np.ndarray, residuals: np.ndarray, names=None, rtol: float = 1e-10,
@@ -328,7 +403,7 @@ def calibrate(chain: Chain, q, measured_tool2world, objective: str = DEFAULT_OBJ
     scale = (np.ones(3) if objective == "position" else np.repeat([1.0, float(rotation_weight)], 3)) / np.sqrt(n)
 
     def residuals(x):
-        return (reference.residuals(chain.forward(q, full(x))) * scale).ravel()
+        return (_residuals_in_chunks(chain, q, reference, full(x)) * scale).ravel()
 
     def jacobian(x):
         return _residual_jacobian(chain, q, reference, full(x), free_index) * np.tile(scale, n)[:, None]
@@ -357,11 +432,11 @@ def calibrate(chain: Chain, q, measured_tool2world, objective: str = DEFAULT_OBJ
     std = np.zeros(len(nominal))
     std[free_index] = np.sqrt(np.diag(covariance))
     if objective == "position":
-        initial_rms = (float(np.sqrt(np.mean(reference.residuals(chain.forward(q, start)) ** 2))), 0.0)
+        initial_rms = (float(np.sqrt(np.mean(_residuals_in_chunks(chain, q, reference, start) ** 2))), 0.0)
         final_rms = (float(np.sqrt(np.mean(raw_residuals**2))), 0.0)
     else:
-        initial_rms = pose_error_rms(pose_error_components(measured, chain.forward(q, start)))
-        final_rms = pose_error_rms(pose_error_components(measured, chain.forward(q, values)))
+        initial_rms = pose_error_rms(pose_error_components(measured, forward_in_chunks(chain, q, start)))
+        final_rms = pose_error_rms(pose_error_components(measured, forward_in_chunks(chain, q, values)))
     return CalibrationResult(
         chain=chain_with_values(chain, values), nominal=nominal, start=start, values=values, free=free,
         at_bound=at_bound, std=std, covariance=covariance, objective=objective,

@@ -101,11 +101,23 @@ def _kabsch(target: np.ndarray, points: np.ndarray) -> tuple[Rotation, np.ndarra
 
 
 def _pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
-    i, j = np.triu_indices(n, k=1)
-    if len(i) > MAX_PAIRS:  # evenly thinned, deterministic
-        keep = np.linspace(0, len(i) - 1, MAX_PAIRS).astype(int)
-        i, j = i[keep], j[keep]
-    return i, j
+    """Pairs ``i < j`` of ``n`` poses, in ``np.triu_indices(n, 1)`` order; evenly thinned (deterministic) to
+    :data:`MAX_PAIRS`, whose positions in that order are turned into rows and columns directly, never
+    forming the n²/2 pairs (80 GB for 100,000 poses)."""
+    total = n * (n - 1) // 2
+    if total <= MAX_PAIRS:
+        return np.triu_indices(n, k=1)
+    keep = np.linspace(0, total - 1, MAX_PAIRS).astype(np.int64)
+    # row i starts at position i (2n − i − 1) / 2: invert the quadratic, then correct its rounding
+    i = np.floor(((2 * n - 1) - np.sqrt((2.0 * n - 1) ** 2 - 8.0 * keep)) / 2).astype(np.int64)
+    i = np.clip(i, 0, n - 2)
+
+    def first(row):
+        return row * (2 * n - row - 1) // 2
+
+    i -= first(i) > keep
+    i += first(i + 1) <= keep
+    return i, keep - first(i) + i + 1
 
 
 def _base_rotation_from_motions(measured: Rotation, link: Rotation) -> Rotation:

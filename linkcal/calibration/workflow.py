@@ -38,8 +38,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pandas as pd
 
-from linkcal.calibration.fit import (DEFAULT_ROTATION_WEIGHT, CalibrationResult, RankDeficientError, calibrate,
-                                     chain_with_values, check_bounds, pose_residuals)
+from linkcal.calibration.fit import (DEFAULT_ROTATION_WEIGHT, WORK_BYTES, CalibrationResult, RankDeficientError,
+                                     calibrate, chain_with_values, check_bounds, forward_in_chunks, pose_chunks,
+                                     pose_residuals)
 from linkcal.calibration.pose_errors import (pose_error_components, pose_error_distance_angle_rms,
                                               pose_error_rms, position_distance, rotation_error)
 from linkcal.errors import InputError
@@ -58,6 +59,7 @@ if TYPE_CHECKING:  # the pose-set container lives in the measurement package
 
 __all__ = ["STAGES", "HELD_CHOICES", "BARELY_DETERMINED_RATIO", "CONDITION_WARNING", "UnidentifiableError",
            "CalibrationReport", "calibrate_and_verify", "split_pose_set", "identification_matrix",
+           "identification_factor",
            "stage_rms", "error_cutoff_filter", "CUTOFF_FACTOR", "perturbed_start", "compare_with_truth",
            "truth_error_rms", "model_errors", "FRAME_BOUNDS", "registered_chain"]
 
@@ -162,7 +164,7 @@ def error_cutoff_filter(poses: "PoseSet", chain: Chain, cutoff_factor: float = C
     (N,) bool array
         True for the poses kept.
     """
-    predicted = chain.forward(poses.q, p)
+    predicted = forward_in_chunks(chain, poses.q, p)
     translation = position_distance(poses.tool2world, predicted)
     rotation = (rotation_error(pose_error_components(poses.tool2world, predicted))
                 if poses.measurement == "pose" else None)
@@ -196,6 +198,25 @@ def identification_matrix(chain: Chain, q, measurement: str = "pose", p=None) ->
     raise ValueError(f"unknown measurement {measurement!r}; use pose or position")
 
 
+def identification_factor(chain: Chain, q, measurement: str = "pose", p=None, budget: float = WORK_BYTES) -> np.ndarray:
+    """The triangular factor R of the QR decomposition of :func:`identification_matrix`, ``(≤P, P)``.
+
+    ``RᵀR = MᵀM``, so R has the stacked matrix M's column norms, and every subset of its columns has
+    the singular values, rank and null space of the same columns of M: the identifiability analysis
+    (thesis 4.1) gives the same answers on R, in O(P²) memory instead of O(N·P). M is formed in chunks
+    of poses within ``budget`` bytes (the exact Jacobian's per-pose motion matrices), each folded
+    into R by a QR of R stacked on the chunk.
+    """
+    q = chain.check_joints(q)
+    n_parameters = len(chain.parameters)
+    bytes_per_pose = 16 * 8 * (2 * len(chain.elementary_factors()) + 4) + 3 * 6 * 8 * n_parameters
+    factor = np.zeros((0, n_parameters))
+    for chunk in pose_chunks(len(q), bytes_per_pose, budget):
+        factor = np.linalg.qr(np.vstack([factor, identification_matrix(chain, q[chunk], measurement, p)]),
+                              mode="r")
+    return factor
+
+
 def _unit_columns(matrix: np.ndarray) -> np.ndarray:
     norms = np.linalg.norm(matrix, axis=0)
     norms[norms == 0] = 1.0  # a parameter without effect stays a zero column: it lowers the rank
@@ -221,7 +242,7 @@ def stage_rms(chain: Chain, poses: "PoseSet", values) -> dict:
         error; ``angle_deg``: RMS of the geodesic rotation angle. The two
         rotation entries are None for position-only poses.
     """
-    predicted = chain.forward(poses.q, values)
+    predicted = forward_in_chunks(chain, poses.q, values)
     orientation = poses.measurement == "pose"
     translation, rotation = pose_error_rms(pose_error_components(poses.tool2world, predicted))
     distance, angle = pose_error_distance_angle_rms(poses.tool2world, predicted, orientation=orientation)
@@ -464,13 +485,13 @@ def calibrate_and_verify(chain: Chain, calibration: "PoseSet", verification: "Po
         check_bounds(chain)
         _check_residual_count(chain, calibration)
     regular, registration = registered_chain(chain, calibration, register)
-    matrix = identification_matrix(regular, calibration.q, measurement)
+    matrix = identification_factor(regular, calibration.q, measurement)
     fitted, held_auto = _held_for_identifiability(regular, matrix, held)
     if partly_held(fitted):
         # holding some of a frame's correction angles would not hold the file's angles of the same name:
         # such a frame is fitted in the file's angles (singular only at pitch ±90 deg)
         regular, registration = registered_chain(chain, calibration, register, euler=partly_held(fitted))
-        matrix = identification_matrix(regular, calibration.q, measurement)
+        matrix = identification_factor(regular, calibration.q, measurement)
         fitted, held_auto = _held_for_identifiability(regular, matrix, held)
     if held != "model":
         check_bounds(fitted)

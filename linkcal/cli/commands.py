@@ -134,7 +134,8 @@ def _command_rank(args) -> int:
 def _command_bench(args) -> int:
     from linkcal.book.bench import run_benchmarks
 
-    records = run_benchmarks(n_poses=args.poses, seed=args.seed, symbolic=args.symbolic, lab_sizes=args.lab_sizes)
+    records = run_benchmarks(n_poses=args.poses, seed=args.seed, symbolic=args.symbolic, lab_sizes=args.lab_sizes,
+                             large_calibration_poses=args.large_calibration)
     if args.json:
         print(json.dumps([r.as_dict() for r in records], indent=1, allow_nan=False))
         return 0
@@ -225,6 +226,10 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     bench.add_argument("--lab-sizes", action="store_true",
                        help="also time pose selection at lab sizes: O1 exchange on 1000 and 500 candidates "
                             "beside the direct evaluation, branch and bound on 500 for 120 s (about four minutes)")
+    bench.add_argument("--large-calibration", nargs="?", type=int_range(1, 1_000_000), const=100_000, default=None,
+                       metavar="N",
+                       help="also calibrate the UR5 (URDF import) on N synthetic full poses (default 100000, several "
+                            "minutes) and record its time and peak memory")
     bench.add_argument("--json", action="store_true",
                        help='one JSON list of records with "name", "seconds", "baseline_seconds", '
                             '"thesis_seconds", "floor_seconds" (a bare batched factorisation of the same '
