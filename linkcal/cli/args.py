@@ -23,7 +23,8 @@ __all__ = ["LinkcalParser", "parse_number", "plausible_number", "printable_name"
            "non_negative_float", "float_range", "positive_int", "non_negative_int", "int_range", "add_chain_arguments",
            "chain_from_args", "add_poses_argument", "poses_from_args", "add_measurement_argument",
            "column_names", "add_ignore_columns_argument",
-           "measurement_for", "check_limit", "REPORT_MEMORY_LIMIT_MB"]
+           "measurement_for", "check_limit", "REPORT_MEMORY_LIMIT_MB",
+           "CALIBRATION_MEMORY_LIMIT_MB"]
 
 #: the command line's number grammar: the one of tables and chain files (ASCII digits only)
 NUMBER = re.compile(NUMBER_PATTERN)
@@ -142,6 +143,8 @@ non_negative_int = int_range(0)
 
 #: default ``--memory-limit-mb`` of the identifiability report (``rank``, ``import-urdf``)
 REPORT_MEMORY_LIMIT_MB = 2000.0
+#: default ``--memory-limit-mb`` of ``calibrate``: a 6-joint arm on 100,000 full poses fits within it
+CALIBRATION_MEMORY_LIMIT_MB = 4000.0
 
 
 def check_limit(estimate: float, limit: float, what: str, unit: str, source: str, lift: str) -> None:

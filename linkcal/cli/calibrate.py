@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from linkcal.cli.args import (add_chain_arguments, add_ignore_columns_argument, add_poses_argument,
-                              chain_from_args, default_recording_from_args, finite_float, non_negative_int,
-                              positive_float, poses_from_args)
+from linkcal.cli.args import (CALIBRATION_MEMORY_LIMIT_MB, add_chain_arguments, add_ignore_columns_argument,
+                              add_poses_argument, chain_from_args, check_limit, default_recording_from_args,
+                              finite_float, non_negative_int, positive_float, poses_from_args)
 from linkcal.errors import InputError
 from linkcal.files import check_output
 
@@ -67,6 +67,16 @@ def _filter(poses, chain, register: bool):
         "removed_ids": None if poses.ids is None else [i for i, k in zip(poses.ids, kept) if not k]}
 
 
+def _check_memory(args, chain, poses) -> None:
+    """Refuse, before the work, a calibration estimated to need more than ``--memory-limit-mb``."""
+    from linkcal.calibration.fit import calibration_memory_bytes
+
+    measurement = poses.measurement if poses.measurement in ("pose", "position") else "pose"
+    check_limit(calibration_memory_bytes(chain, len(poses), measurement) / 1e6, args.memory_limit_mb,
+                f"calibrating on {len(poses)} poses", "MB", "--data" if args.data is not None else "--poses",
+                "--memory-limit-mb")
+
+
 def _read_inputs(args, chain):
     """The poses to calibrate on and the filtering counts (None when not filtered)."""
     if args.data is not None:
@@ -74,6 +84,7 @@ def _read_inputs(args, chain):
 
         _, _, measurement = prepare_poses(args.data, chain, seed=args.seed,
                                          default_recording=default_recording_from_args(args))
+        _check_memory(args, chain, measurement.raw)
         if args.filter is False:
             return measurement.raw, None
         counts = measurement.counts
@@ -81,6 +92,7 @@ def _read_inputs(args, chain):
         return kept, {"raw": counts["raw"], "after_indicator": counts["after_indicator"],
                       "after_error_cutoffs": counts["after_error_cutoffs"]}
     poses = poses_from_args(args, chain)
+    _check_memory(args, chain, poses)
     if args.filter:
         return _filter(poses, chain, args.register)
     return poses, None
@@ -260,6 +272,9 @@ def register(subparsers) -> None:
                              "(each kind weighed by its noise); the output says the weight used")
     add_ignore_columns_argument(parser)
     parser.add_argument("--out", metavar="FILE", help="write the calibrated chain YAML here (checked before the fit)")
+    parser.add_argument("--memory-limit-mb", type=positive_float, default=CALIBRATION_MEMORY_LIMIT_MB, metavar="MB",
+                        help="refuse a calibration estimated to need more memory, before the work starts "
+                             f"(default {CALIBRATION_MEMORY_LIMIT_MB:g})")
     parser.add_argument("--json", action="store_true",
                         help='one JSON object with "rms" (initial, calibrated, verification_initial, '
                              'verification; translation_mm, rotation_deg, distance_mm, angle_deg), '
