@@ -181,3 +181,12 @@ def test_ctrl_c_during_a_large_calibration_is_one_line_and_exit_130(tmp_path):
     assert process.returncode == 130
     assert err.strip().splitlines() == ["linkcal: interrupted (Ctrl-C)"]
     assert not out.exists() and list(tmp_path.iterdir()) == [table]
+
+
+def test_large_calibration_benchmark_records_time_and_peak_memory_of_its_own_process():
+    from linkcal.book.bench import large_calibration
+
+    record, = large_calibration(seed=1, n_poses=400)
+    assert "400 full poses" in record.name and record.seconds > 0
+    # the peak of a fresh process: the libraries and 400 poses, not this test process's
+    assert 30 < record.peak_mb < 2000 and f"{record.peak_mb:.0f} MB" in record.note

@@ -18,8 +18,9 @@ Two objectives:
 
 Only the free parameters (``ParameterSet.free``) move, within nominal ±
 bound (thesis 7.1). The solver is ``scipy.optimize.least_squares`` (trust
-region reflective) with a Jacobian from one vectorised central-difference
-pass over all free parameters. ``method="slsqp"`` minimises the same sum of
+region reflective) with a Jacobian by central differences, vectorised over
+all free parameters and a chunk of poses at a time (:data:`WORK_BYTES`), so
+that its memory is that of the Jacobian itself. ``method="slsqp"`` minimises the same sum of
 squares with ``scipy.optimize.minimize`` (SLSQP) instead and stops when the
 objective, in SI units, changes by less than an absolute ``tolerance``: a
 stand-in for a general-purpose constrained minimiser such as the thesis's

@@ -233,7 +233,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     bench.add_argument("--json", action="store_true",
                        help='one JSON list of records with "name", "seconds", "baseline_seconds", '
                             '"thesis_seconds", "floor_seconds" (a bare batched factorisation of the same '
-                            'number of matrices)')
+                            'number of matrices), "peak_mb" (peak resident memory, --large-calibration)')
     bench.set_defaults(handler=_command_bench)
     wanted = COMMAND_MODULES.get(command)
     own = command in sub.choices  # pose, rank and bench need no other module
