@@ -24,7 +24,7 @@ __all__ = ["LinkcalParser", "parse_number", "plausible_number", "printable_name"
            "chain_from_args", "add_poses_argument", "poses_from_args", "add_measurement_argument",
            "column_names", "add_ignore_columns_argument",
            "measurement_for", "check_limit", "add_report_limits", "check_report_limits", "REPORT_MEMORY_LIMIT_MB",
-           "REPORT_WORK_LIMIT_GFLOP"]
+           "REPORT_WORK_LIMIT_GFLOP", "CALIBRATION_MEMORY_LIMIT_MB"]
 
 #: the command line's number grammar: the one of tables and chain files (ASCII digits only)
 NUMBER = re.compile(NUMBER_PATTERN)
@@ -169,6 +169,10 @@ def check_report_limits(chain, n_poses: int, args, source: str, method: str = "e
                 source, "--memory-limit-mb")
     check_limit(report_work_flops(chain, n_poses, method, measurement, removal) / 1e9, args.max_gflop, what,
                 "GFLOP", source, "--max-gflop")
+
+
+#: default ``--memory-limit-mb`` of ``calibrate``: a 6-joint arm on 100,000 full poses fits within it
+CALIBRATION_MEMORY_LIMIT_MB = 4000.0
 
 
 def check_limit(estimate: float, limit: float, what: str, unit: str, source: str, lift: str) -> None:
