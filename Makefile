@@ -9,7 +9,7 @@ export PYDEVD_DISABLE_FILE_VALIDATION := 1
 export OPENBLAS_NUM_THREADS := 1
 export OMP_NUM_THREADS := 1
 
-.PHONY: all install book book-check check test suite portability golden bench bench-peers clean
+.PHONY: all install book book-check check test suite suite-then-portability portability golden bench bench-peers clean
 
 CHROMIUM := /usr/bin/chromium
 
@@ -57,7 +57,13 @@ check: $(STAMP)
 # output folder: the suite writes only to temporary folders, the book to _build. Either failing
 # fails the target; Ctrl-C stops both (make passes it to its whole process group).
 test: $(STAMP)
-	$(MAKE) --no-print-directory -j2 --output-sync=line suite book-check portability
+	$(MAKE) --no-print-directory -j2 --output-sync=line suite-then-portability book-check
+
+# The suite, then the portability check, one after the other in one of make's two slots, so that the
+# book (the longest job) has the other slot from the start.
+suite-then-portability: $(STAMP)
+	$(MAKE) --no-print-directory suite
+	$(MAKE) --no-print-directory portability
 
 # The suite alone (what `make test` runs beside the book).
 suite: $(STAMP)

@@ -34,3 +34,10 @@ def perturbed_parameters(chain, rng, fraction=0.5, held=()):
     from linkcal.calibration.workflow import perturbed_start
 
     return perturbed_start(chain.parameters.with_held(held), rng, fraction)
+
+
+@pytest.fixture(autouse=True)
+def _no_record_folder_of_other_runs(monkeypatch):
+    """Tests that record made-up values must not write them into a folder of real runs' records (the
+    portability check sets LINKCAL_RECORD_TO for the golden notebooks' kernels, not for tests)."""
+    monkeypatch.delenv("LINKCAL_RECORD_TO", raising=False)

@@ -240,19 +240,31 @@ def _die_with_parent():
 
 
 def run_path(name: str, overrides: dict[str, str], records: Path, targets, python: str = sys.executable) -> int:
-    """Run pytest on ``targets`` (golden notebooks, test files) under one numeric path, the
-    chapters' records of thesis tables (whatever their parameters) kept in ``records``; the pytest
-    exit code."""
+    """Run pytest on ``targets`` (golden notebooks, test files) under one numeric path; the pytest
+    exit code (the first non-zero one).
+
+    The golden notebooks run in a pytest of their own whose kernels keep the chapters' records of
+    thesis tables (whatever their parameters) in ``records``; the test files run in another,
+    without that folder, because tests of the recorder write made-up records of their own.
+    """
     from linkcal.book.scorecard import RECORD_TO_ENV
 
-    env = {**os.environ, **overrides, RECORD_TO_ENV: str(records)}
     records.mkdir(parents=True, exist_ok=True)
     for old in records.glob("*.json"):
         old.unlink()
     print(f"[portability] {name}: {' '.join(f'{k}={v}' for k, v in overrides.items())}", flush=True)
-    command = [python, "-m", "pytest", "-q", "-p", "no:cacheprovider", "--nbval-lax",
-               "--nbval-sanitize-with", "tests/nbval_sanitize.cfg", *targets]
-    return subprocess.run(command, env=env, cwd=ROOT, preexec_fn=_die_with_parent).returncode
+    notebooks = [t for t in targets if str(t).endswith(".ipynb") or Path(t).is_dir()]
+    tests = [t for t in targets if t not in notebooks]
+    base = {k: v for k, v in os.environ.items() if k != RECORD_TO_ENV} | overrides
+    runs = [(notebooks, base | {RECORD_TO_ENV: str(records)}), (tests, base)]
+    code = 0
+    for chosen, env in runs:
+        if not chosen:
+            continue
+        command = [python, "-m", "pytest", "-q", "-p", "no:cacheprovider", "--nbval-lax",
+                   "--nbval-sanitize-with", "tests/nbval_sanitize.cfg", *chosen]
+        code = code or subprocess.run(command, env=env, cwd=ROOT, preexec_fn=_die_with_parent).returncode
+    return code
 
 
 def check_records(reference_folder: Path, folders: dict[str, Path]) -> list[str]:
