@@ -4,14 +4,14 @@
 
 0. registration (:mod:`linkcal.calibration.registration`): world-to-base and
    tool estimated in closed form from the nominal chain and the measurements,
-   the fit's start and the centre of the frames' bounds (:data:`FRAME_BOUNDS`);
+   the fit's start and the centre of the frames' bounds (``FRAME_BOUNDS``);
    the frames are fitted as a small rotation about them
    (:mod:`linkcal.kinematics.frames`), regular at any pitch;
 1. identifiability at the registered frames and the calibration configurations
    (thesis 4.1), with position-only rows for position-only sets, *before* the
    fit: dependent free parameters are either added to the chain's held set
    (``held="auto"``, the proposal of
-   :func:`linkcal.identification.identifiability.propose_held`) or reported as
+   ``linkcal.identification.identifiability.propose_held()``) or reported as
    an error that lists the dependent groups;
 2. fewer residuals than free parameters is an error; a barely determined or
    poorly conditioned problem is fitted but reported in ``warnings``;
@@ -101,7 +101,7 @@ def split_pose_set(poses: "PoseSet", fraction: float, rng: np.random.Generator):
 
     ``round(fraction · N)`` poses drawn without replacement by ``rng``
     calibrate, the rest verify (the draw and the checks of
-    :func:`linkcal.measurement.pipeline.split_poses`); both keep the input order.
+    ``linkcal.measurement.pipeline.split_poses()``); both keep the input order.
 
     Parameters
     ----------
@@ -372,7 +372,7 @@ def registered_chain(chain: Chain, poses: "PoseSet | None" = None, register: boo
     -------
     (Chain, Registration or None)
         The chain of :func:`linkcal.kinematics.frames.regular_frames` whose nominal frames are the
-        registered ones, the registered frames' parameters bounded by at least :data:`FRAME_BOUNDS`
+        registered ones, the registered frames' parameters bounded by at least ``FRAME_BOUNDS``
         about them; and what registration found (None when nothing was registered).
     """
     measured = poses is not None and poses.measurement in _ROWS and poses.tool2world is not None
@@ -434,11 +434,11 @@ def calibrate_and_verify(chain: Chain, calibration: "PoseSet", verification: "Po
         How standard deviations are estimated (``linkcal.calibration.fit.parameter_covariance``).
     register : bool
         Estimate world-to-base and tool in closed form first and start the fit there, their bounds
-        at least :data:`FRAME_BOUNDS` about the registered frames (default); False starts at the file's.
+        at least ``FRAME_BOUNDS`` about the registered frames (default); False starts at the file's.
     rotation_weight : float or "auto"
         Metres that one radian of orientation error counts as in the "pose" and "thesis" objectives.
         "auto" (default) weighs each kind by its noise: a first fit at 1 m per rad
-        (:data:`~linkcal.calibration.fit.DEFAULT_ROTATION_WEIGHT`), then the fit again from there with
+        (``DEFAULT_ROTATION_WEIGHT``), then the fit again from there with
         the ratio of its RMS translation to its RMS rotation residual (m per rad), the weight of
         maximum likelihood for independent noise of two sizes.
 

@@ -432,11 +432,11 @@ def identifiability_report(chain: Chain, method: str = "exact", n_poses: int = 1
         Difference scheme of the ``numeric`` method; ``"forward"`` is the thesis's method 3.
     removal : bool
         Run the thesis's removal test (one rank per parameter); without it
-        ``removal_test_dependent`` is None. :func:`report_work_flops` estimates the work.
+        ``removal_test_dependent`` is None. ``report_work_flops()`` estimates the work.
     progress : bool, optional
         Progress bars of the removal test and the held-set search (default: on a terminal).
     prefer_free : collection of str
-        Parameters the proposed held set keeps free where it can (:func:`propose_held`).
+        Parameters the proposed held set keeps free where it can (``propose_held()``).
 
     Returns
     -------

@@ -189,6 +189,6 @@ def write_chain(chain: Chain, path, values=None, **options) -> Path:
     ------
     InputError
         Before anything is written, when the chain reader would refuse the file
-        (:func:`checked_chain_text`).
+        (``checked_chain_text()``).
     """
     return write_text_atomic(path, checked_chain_text(chain, values, source=str(path), **options))

@@ -12,14 +12,14 @@ world-to-base transform (the measuring instrument's frame to the base link) and
 a tool transform are added, as the thesis's models have them (thesis 3.4).
 
 The file is read with lxml and checked where each attribute is read
-(:class:`UrdfFile`): numbers in one grammar (ASCII digits), finite and
+(``UrdfFile``): numbers in one grammar (ASCII digits), finite and
 plausible, the right count of them, names unique per kind, every joint's links
 present, limits in order and the joints forming one tree; an error names the
 file, the line and the element. Imported numbers are written back as the
 shortest decimal the URDF's digits cannot tell from them (``1.57079632679``
-rad is 90 deg), never moved by more than :data:`IMPORT_ROUNDING`.
+rad is 90 deg), never moved by more than ``IMPORT_ROUNDING``.
 
-:func:`urdf_from_chain` writes any chain, DH rows included, as a new minimal
+``urdf_from_chain()`` writes any chain, DH rows included, as a new minimal
 URDF whose forward kinematics equals the chain's. :func:`export_urdf_into`
 instead writes a calibrated chain back into the robot's own URDF: a copy in
 which only the ``<origin>`` of each calibrated joint changes (:func:`urdf_diff`
@@ -439,13 +439,13 @@ def chain_from_urdf(path, base: str, tip: str, parameters: str = "correction", w
     Chain
         Joints in path order (mimic joints are closures, not joints), joint limits from the URDF
         (continuous joints: ±π), nominal values from the origins rounded to what their digits say
-        (at most :data:`IMPORT_ROUNDING` away), no parameter held; ``chain.urdf`` records the file's
+        (at most ``IMPORT_ROUNDING`` away), no parameter held; ``chain.urdf`` records the file's
         name, sha256, base and tip.
 
     Raises
     ------
     InputError
-        Naming the file, line and element of what the file gets wrong (:class:`UrdfFile`) or what a
+        Naming the file, line and element of what the file gets wrong (``UrdfFile``) or what a
         serial chain cannot represent: a floating or planar joint, a tip not below the base, a
         mimic joint whose master is not in the chain, a joint whose limits are equal.
     """
@@ -665,7 +665,7 @@ def urdf_from_chain(chain: Chain, values=None, robot_name: str | None = None):
 
 
 def urdf_text(chain: Chain, values=None, robot_name: str | None = None, header: str = "") -> str:
-    """The URDF XML text of :func:`urdf_from_chain`, with ``header`` as a leading comment.
+    """The URDF XML text of ``urdf_from_chain()``, with ``header`` as a leading comment.
 
     yourdfpy 0.0.60 parses ``<mimic>`` but does not write it; it is added here.
     """
@@ -703,7 +703,7 @@ def write_urdf(chain: Chain, path, values=None, robot_name: str | None = None, h
     Returns
     -------
     Path
-        The file written; links ``world`` and the tool link (:func:`urdf_from_chain`) are the chain's
+        The file written; links ``world`` and the tool link (``urdf_from_chain()``) are the chain's
         world and tool frames.
     """
     return write_text_atomic(path, urdf_text(chain, values, robot_name, header))
@@ -943,7 +943,7 @@ def export_urdf_into(chain: Chain, into, values=None, out=None, offsets: str = "
     joint's new origin is the chain's ``origin · correction`` (and, with ``offsets`` "origin" or
     "both", the joint offset as a rotation about, or a translation along, the joint's axis, which
     is exact for URDF's kinematics), composed with the inverse of the fixed joints the file has
-    before it; numbers are written with :data:`EXPORT_DECIMALS` decimals, and an attribute whose
+    before it; numbers are written with ``EXPORT_DECIMALS`` decimals, and an attribute whose
     numbers are what the file says (to its own digits) keeps its text.
 
     Parameters
@@ -956,7 +956,7 @@ def export_urdf_into(chain: Chain, into, values=None, out=None, offsets: str = "
     values : array (P,), optional
         Parameter values, SI (default: the chain's nominal, as a calibrated chain file has them).
     out : path-like, optional
-        Write the result there (and side files beside it, :meth:`UrdfExport.side_files`).
+        Write the result there (and side files beside it, ``UrdfExport.side_files()``).
     offsets : {"origin", "file", "both"}
         Joint offsets folded into the origins, written to a YAML side file (joint name, offset in the
         joint's units), or both (the side file then says they are folded already).

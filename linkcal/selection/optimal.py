@@ -97,7 +97,7 @@ def optimal_search(information, keep: int, criterion: str = "O1", time_limit: fl
     ----------
     information : array (N, n, n)
         Per-pose information matrices ``J_kᵀ J_k`` of the free parameters
-        (:func:`linkcal.selection.search.pose_information`); the pool must be
+        (``linkcal.selection.search.pose_information()``); the pool must be
         of full rank.
     keep : int
         Poses to select.

@@ -27,7 +27,7 @@ def select(information, keep: int, criterion: str = "O1", search: str = "elimina
     ----------
     information : (N, n, n) array
         Per-pose information matrices JᵢᵀJᵢ of the free parameters
-        (:func:`linkcal.selection.search.pose_information`).
+        (``linkcal.selection.search.pose_information()``).
     keep : int
         Poses to select, 1 ≤ keep ≤ N.
     criterion : {"O1", "O2", "O3", "O4", "O5"}
