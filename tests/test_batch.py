@@ -22,11 +22,19 @@ import pandas as pd
 import pytest
 
 from linkcal.book import batch
-from linkcal.book.batch import (NOTEBOOK_FILE, RESULTS_FILE, TABLE_FILE, BatchError, load_spec, run_batch, run_id,
-                           run_state)
+from linkcal.book.batch import (
+    NOTEBOOK_FILE,
+    RESULTS_FILE,
+    TABLE_FILE,
+    BatchError,
+    load_spec,
+    run_batch,
+    run_id,
+    run_state,
+)
+from linkcal.book.notebooks import RESULTS_ENV, record_result
 from linkcal.cli import main
 from linkcal.errors import InputError
-from linkcal.book.notebooks import RESULTS_ENV, record_result
 
 pytestmark = pytest.mark.slow  # most tests start Jupyter kernels; make check skips them
 

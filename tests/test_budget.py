@@ -7,7 +7,8 @@ import pytest
 import yaml
 
 from linkcal.measurement.logs import ENCODER_FILE, write_tracker_log
-from linkcal.thesis import budget, campaign as twin
+from linkcal.thesis import budget
+from linkcal.thesis import campaign as twin
 from linkcal.thesis.models import DATA_DIR, load_model
 
 

@@ -14,14 +14,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import perturbed_parameters
 from scipy.spatial.transform import Rotation
 
 from linkcal.cli import main
 from linkcal.kinematics.chainfile import load_chain
 from linkcal.kinematics.units import to_display
 from linkcal.thesis.models import DATA_DIR
-
-from conftest import perturbed_parameters
 
 TEXTBOOK = DATA_DIR / "models" / "textbook"
 POSITION_NOISE, ROTATION_NOISE = 5e-5, 5e-5

@@ -2,13 +2,12 @@
 
 import numpy as np
 import pytest
+from conftest import perturbed_parameters, random_joints
 from scipy.spatial.transform import Rotation
 
 from linkcal.calibration.fit import RankDeficientError, calibrate, geodesic_errors, parameter_covariance
 from linkcal.calibration.workflow import perturbed_start
 from linkcal.kinematics.pose_errors import pose_error_components
-
-from conftest import perturbed_parameters, random_joints
 
 
 @pytest.mark.parametrize("n,objective", [(1, "thesis"), (2, "pose"), (3, "pose"), (4, "thesis")])
@@ -138,9 +137,13 @@ def test_geodesic_error_is_the_rotation_angle():
 
 
 # ------------------------------------------------------------------ both RMS definitions
-from linkcal.kinematics.pose_errors import (pose_error_distance_angle_rms, pose_error_rms,  # noqa: E402
-                                              position_distance, rotation_angle)
 from linkcal.errors import InputError  # noqa: E402
+from linkcal.kinematics.pose_errors import (  # noqa: E402
+    pose_error_distance_angle_rms,
+    pose_error_rms,
+    position_distance,
+    rotation_angle,
+)
 
 
 def random_poses(rng, n, size=0.3):
@@ -223,8 +226,7 @@ def test_every_parameter_held_is_a_clear_error(models, rng):
 
 
 # ------------------------------------------------------------------ calibrate and verify
-from linkcal.calibration.workflow import (UnidentifiableError, calibrate_and_verify,  # noqa: E402
-                                          split_pose_set)
+from linkcal.calibration.workflow import UnidentifiableError, calibrate_and_verify, split_pose_set  # noqa: E402
 from linkcal.kinematics.chainfile import load_chain  # noqa: E402
 from linkcal.measurement.poses import PoseSet  # noqa: E402
 from linkcal.thesis.models import DATA_DIR  # noqa: E402

@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 import yaml
 
-from linkcal.thesis import campaign as twin
-from linkcal.kinematics.chainfile import load_chain
 from linkcal.cli import main
-from linkcal.thesis.models import DATA_DIR, load_model, load_thesis_table
-from linkcal.measurement.encoders import angles_from_counts
 from linkcal.errors import InputError
+from linkcal.kinematics.chainfile import load_chain
+from linkcal.measurement.encoders import angles_from_counts
 from linkcal.measurement.pipeline import prepare_poses
 from linkcal.measurement.tracker import fit_rms, tool2world_from_markers, tool2world_from_quaternion
+from linkcal.thesis import campaign as twin
+from linkcal.thesis.models import DATA_DIR, load_model, load_thesis_table
 
 COMMITTED = DATA_DIR / "campaign"
 SHORT = dataclasses.replace(twin.default_config(), sets=("a", "b"),

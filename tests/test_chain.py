@@ -3,11 +3,10 @@
 import numpy as np
 import pytest
 import sympy as sp
+from conftest import perturbed_parameters, random_joints
 
 from linkcal.kinematics import symbolic
 from linkcal.kinematics.transforms import check_transform, invert_transform
-
-from conftest import perturbed_parameters, random_joints
 
 
 @pytest.mark.parametrize("n", [1, 2, 3, 4])

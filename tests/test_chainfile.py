@@ -5,9 +5,9 @@ import textwrap
 import numpy as np
 import pytest
 
+from linkcal.errors import InputError
 from linkcal.kinematics.chainfile import chain_from_text, load_chain
 from linkcal.thesis.models import model_path
-from linkcal.errors import InputError
 
 PLANAR = """\
 name: planar-2r
@@ -105,7 +105,7 @@ def test_missing_file_is_an_input_error(tmp_path):
 
 
 # ------------------------------------------------------------------ hostile input (issue 12)
-BOMB = "".join([f'l0: &l0 ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]\n']
+BOMB = "".join(['l0: &l0 ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]\n']
                + [f"l{i}: &l{i} [" + ", ".join([f"*l{i - 1}"] * 9) + "]\n" for i in range(1, 10)])
 
 

@@ -2,11 +2,10 @@
 
 import numpy as np
 import pytest
+from conftest import perturbed_parameters, random_joints
 
 from linkcal.kinematics.chainfile import chain_from_text, load_chain
 from linkcal.kinematics.chainwriter import chain_text, write_chain
-
-from conftest import perturbed_parameters, random_joints
 
 
 @pytest.mark.parametrize("n", [1, 2, 3, 4])

@@ -97,8 +97,8 @@ def test_rank_of_a_chain_file(capsys):
 
 
 def test_calibrate_json_and_written_chain(tmp_path, capsys):
-    from linkcal.thesis.models import DATA_DIR
     from linkcal.kinematics.chainfile import load_chain
+    from linkcal.thesis.models import DATA_DIR
 
     out = tmp_path / "calibrated.yaml"
     folder = DATA_DIR / "campaign" / "set1"

@@ -7,9 +7,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from linkcal.selection.criteria import (CRITERIA, criteria_from_information, criteria_from_singular_values,
-                              criteria_of_subsets, information_matrices, singular_values_from_information)
 from linkcal.errors import InputError
+from linkcal.selection.criteria import (
+    CRITERIA,
+    criteria_from_information,
+    criteria_from_singular_values,
+    criteria_of_subsets,
+    information_matrices,
+    singular_values_from_information,
+)
 
 
 def values(c):

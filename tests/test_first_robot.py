@@ -19,9 +19,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from linkcal.kinematics.pose_errors import pose_error_distance_angle_rms
 from linkcal.cli import main
 from linkcal.kinematics.chainfile import load_chain
+from linkcal.kinematics.pose_errors import pose_error_distance_angle_rms
 from linkcal.measurement.poses import write_poses
 from linkcal.measurement.synthetic import measure_tracker, tracker_truth
 from linkcal.thesis.models import DATA_DIR

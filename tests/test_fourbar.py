@@ -6,8 +6,8 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import newton
 
-from linkcal.kinematics import fourbar
 from linkcal.errors import FourBarAssemblyError
+from linkcal.kinematics import fourbar
 
 length = st.floats(0.05, 1.0)
 

@@ -2,13 +2,12 @@
 
 import numpy as np
 import pytest
+from conftest import random_joints
 
 from linkcal.identification import identifiability as ident
 from linkcal.identification import jacobians
 from linkcal.kinematics.chainfile import load_chain
 from linkcal.thesis.models import DATA_DIR
-
-from conftest import random_joints
 
 THESIS_RANK = {1: 18, 2: 21, 3: 20, 4: 23}  # thesis Tables 4.1-4.4, methods 1 and 2
 

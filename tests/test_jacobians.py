@@ -3,15 +3,11 @@
 import numpy as np
 import pytest
 import sympy as sp
-
-from linkcal.kinematics import fourbar
+from conftest import perturbed_parameters, random_joints
 
 from linkcal.identification import jacobians
-
-from linkcal.kinematics import symbolic
+from linkcal.kinematics import fourbar, symbolic
 from linkcal.kinematics.transforms import euler_zyx_from_transform
-
-from conftest import perturbed_parameters, random_joints
 
 
 def central_difference(function, p, step=1e-6):

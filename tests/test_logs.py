@@ -12,12 +12,21 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from linkcal.errors import InputError
-from linkcal.thesis.models import ENCODER_JOINTS as JOINTS
-from linkcal.measurement.logs import (TRACKER_COLUMNS, Recording, encoder_columns, read_encoder_log, read_recording,
-                                      read_tracker_log, write_encoder_log, write_recording, write_tracker_log)
-from linkcal.thesis.models import thesis_recording
-from linkcal.measurement.tracker import quaternion_from_tool2world
 from linkcal.kinematics.transforms import pose6_transform
+from linkcal.measurement.logs import (
+    TRACKER_COLUMNS,
+    Recording,
+    encoder_columns,
+    read_encoder_log,
+    read_recording,
+    read_tracker_log,
+    write_encoder_log,
+    write_recording,
+    write_tracker_log,
+)
+from linkcal.measurement.tracker import quaternion_from_tool2world
+from linkcal.thesis.models import ENCODER_JOINTS as JOINTS
+from linkcal.thesis.models import thesis_recording
 
 N_ENCODER = 25
 N_FRAMES = 12
@@ -278,7 +287,7 @@ def test_cli_reports_a_malformed_log_in_one_line_with_exit_code_2(tmp_path):
                             capture_output=True, text=True)
     assert result.returncode == 2
     assert "Traceback" not in result.stderr and result.stderr.count("\n") == 1
-    assert f"tracker.csv:10:9: [y_mm] 'NaN' is not a finite number" in result.stderr
+    assert "tracker.csv:10:9: [y_mm] 'NaN' is not a finite number" in result.stderr
 
 
 def test_counts_beyond_64_bits_are_rejected_at_their_field():

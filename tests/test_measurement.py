@@ -7,15 +7,32 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from linkcal.thesis import campaign as twin
-from linkcal.kinematics.chainfile import load_chain
 from linkcal.cli import main
-from linkcal.thesis.models import DATA_DIR, load_model
 from linkcal.errors import InputError
-from linkcal.measurement.logs import read_tracker_log
-from linkcal.kinematics.pose_errors import pose_error_components, pose_error_rms, rotation_error, translation_error, wrap_angle
-from linkcal.measurement.pipeline import REASONS, PoseSet, estimate_clock_offset, filter_poses, load_set, pair_first_sample, pair_interpolated, prepare_poses, prepare_poses_from_logs, split_poses
+from linkcal.kinematics.chainfile import load_chain
+from linkcal.kinematics.pose_errors import (
+    pose_error_components,
+    pose_error_rms,
+    rotation_error,
+    translation_error,
+    wrap_angle,
+)
 from linkcal.kinematics.transforms import pose6_transform
+from linkcal.measurement.logs import read_tracker_log
+from linkcal.measurement.pipeline import (
+    REASONS,
+    PoseSet,
+    estimate_clock_offset,
+    filter_poses,
+    load_set,
+    pair_first_sample,
+    pair_interpolated,
+    prepare_poses,
+    prepare_poses_from_logs,
+    split_poses,
+)
+from linkcal.thesis import campaign as twin
+from linkcal.thesis.models import DATA_DIR, load_model
 
 SET1 = DATA_DIR / "campaign" / "set1"
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from linkcal.thesis.models import MODELS, load_model, load_thesis_table
 from linkcal.kinematics.units import to_display
+from linkcal.thesis.models import MODELS, load_model, load_thesis_table
 
 
 @pytest.mark.parametrize("model", MODELS)

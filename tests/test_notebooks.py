@@ -9,9 +9,17 @@ notebook was not regenerated, and when a golden was not run top to bottom.
 import nbformat
 import pytest
 
+from linkcal.book.notebooks import (
+    GOLDEN_DIR,
+    INJECTED_TAG,
+    chapter_files,
+    chapter_parameters,
+    check_parameter_values,
+    code_cells,
+    golden_parameters,
+    read_chapter,
+)
 from linkcal.errors import InputError
-from linkcal.book.notebooks import (GOLDEN_DIR, INJECTED_TAG, chapter_files, chapter_parameters,
-                               check_parameter_values, code_cells, golden_parameters, read_chapter)
 
 CHAPTERS = chapter_files()
 WITH_CODE = [c for c in CHAPTERS if len(code_cells(read_chapter(c))) > 1]

@@ -8,11 +8,22 @@ import pytest
 
 from linkcal import cli
 from linkcal.calibration.fit import calibrate
-from linkcal.selection.criteria import CRITERIA, criteria_from_information, information_matrices
 from linkcal.errors import InputError
-from linkcal.thesis.planar import (PlanarCase, PlanarNoise, draw_pools, fit_positions, planar_chain, position_rms,
-                            progress_enabled, selection_blocks, simulate_case, sweep_cases, thesis_cases)
+from linkcal.selection.criteria import CRITERIA, criteria_from_information, information_matrices
 from linkcal.selection.search import naive_criterion
+from linkcal.thesis.planar import (
+    PlanarCase,
+    PlanarNoise,
+    draw_pools,
+    fit_positions,
+    planar_chain,
+    position_rms,
+    progress_enabled,
+    selection_blocks,
+    simulate_case,
+    sweep_cases,
+    thesis_cases,
+)
 
 
 def closed_form_blocks(q, length=1.0):

@@ -9,9 +9,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from linkcal.book import scorecard
-from linkcal.thesis.models import load_thesis_table
 from linkcal.book.notebooks import BOOK_DIR, chapter_parameters
 from linkcal.book.scorecard import ChapterResults, Rule, ScorecardError
+from linkcal.thesis.models import load_thesis_table
 
 STEM = "04_parameter_selection"
 

@@ -6,21 +6,26 @@ import math
 
 import numpy as np
 import pytest
+from conftest import perturbed_parameters, random_joints
 
 from linkcal import cli
-
-from linkcal.selection import search as selection
-from linkcal.selection.criteria import CRITERIA, information_matrices
-from linkcal.thesis.models import DATA_DIR
 from linkcal.errors import InputError
 from linkcal.identification.jacobians import exact_jacobian
 from linkcal.measurement.poses import PoseSet
-from linkcal.selection.search import (elimination_search, elimination_search_batch, evaluate_subset,
-                               exchange_search, exhaustive_search, naive_criterion, random_search,
-                               relaxation_bound)
+from linkcal.selection import search as selection
+from linkcal.selection.criteria import CRITERIA, information_matrices
+from linkcal.selection.search import (
+    elimination_search,
+    elimination_search_batch,
+    evaluate_subset,
+    exchange_search,
+    exhaustive_search,
+    naive_criterion,
+    random_search,
+    relaxation_bound,
+)
 from linkcal.selection.select import select
-
-from conftest import perturbed_parameters, random_joints
+from linkcal.thesis.models import DATA_DIR
 
 SET1 = DATA_DIR / "campaign" / "set1"
 

@@ -2,16 +2,21 @@
 
 import numpy as np
 import pytest
+from conftest import random_joints
+from scipy.spatial.transform import Rotation
 
 from linkcal.measurement import encoders
 from linkcal.thesis.models import COUNTS_PER_REVOLUTION, ENCODER_JOINTS
-from scipy.spatial.transform import Rotation
-
-from linkcal.thesis.simulation import (BACKLASH_DEG, TRACKER_NOISE_MM, NoiseSources, SimulatedCalibration,
-                                       largest_rank, simulate_calibration, simulate_models,
-                                       simulated_measurements)
-
-from conftest import random_joints
+from linkcal.thesis.simulation import (
+    BACKLASH_DEG,
+    TRACKER_NOISE_MM,
+    NoiseSources,
+    SimulatedCalibration,
+    largest_rank,
+    simulate_calibration,
+    simulate_models,
+    simulated_measurements,
+)
 
 
 def test_no_noise_means_exact_recovery_from_a_perturbed_start(models, rng):

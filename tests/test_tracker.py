@@ -6,11 +6,21 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from linkcal.measurement.tracker import (REFERENCE_MARKERS, distance_to_line, fit_line, fit_rms, markers_from_tool2world,
-                             quaternion_from_tool2world, static_position_rms, tool2world_from_markers,
-                             tool2world_from_markers_cross, tool2world_from_markers_lstsq,
-                             tool2world_from_quaternion, tool_distances)
 from linkcal.kinematics.transforms import check_transform
+from linkcal.measurement.tracker import (
+    REFERENCE_MARKERS,
+    distance_to_line,
+    fit_line,
+    fit_rms,
+    markers_from_tool2world,
+    quaternion_from_tool2world,
+    static_position_rms,
+    tool2world_from_markers,
+    tool2world_from_markers_cross,
+    tool2world_from_markers_lstsq,
+    tool2world_from_quaternion,
+    tool_distances,
+)
 
 EE_MARKERS = np.array([[0, -24.5, 0], [-34.231, -24.5, -84.272], [-118.570, -24.5, 118.569]]) * 1e-3
 REF_MARKERS = np.stack(list(REFERENCE_MARKERS.values()))

@@ -7,9 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from linkcal.kinematics import symbolic
-
-from linkcal.kinematics import transforms
+from linkcal.kinematics import symbolic, transforms
 
 angles = st.floats(-2 * np.pi, 2 * np.pi, allow_nan=False)
 lengths = st.floats(-2.0, 2.0, allow_nan=False)

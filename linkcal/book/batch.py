@@ -79,12 +79,20 @@ from pathlib import Path
 
 import yaml
 
+from linkcal.book.notebooks import (
+    _PR_SET_PDEATHSIG,
+    RESULTS_ENV,
+    ROOT,
+    _prctl,
+    chapter_parameters,
+    check_parameter_values,
+    execute_chapter,
+    logging_kernel_manager,
+)
 from linkcal.errors import InputError, LinkcalError
-from linkcal.yamlinput import StrictLoader, read_text, yaml_error
 from linkcal.files import move_into_place, write_json_atomic, write_text_atomic
 from linkcal.progress import progress_bar
-from linkcal.book.notebooks import (_PR_SET_PDEATHSIG, RESULTS_ENV, ROOT, _prctl, chapter_parameters,
-                                    check_parameter_values, execute_chapter, logging_kernel_manager)
+from linkcal.yamlinput import StrictLoader, read_text, yaml_error
 
 __all__ = ["BatchSpec", "Run", "RunTask", "BatchSummary", "BatchError", "BatchInterrupted", "load_spec",
            "run_state", "run_batch", "execute_run", "gather", "RESULTS_FILE", "NOTEBOOK_FILE", "TABLE_FILE"]

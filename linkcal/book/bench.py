@@ -136,11 +136,11 @@ def _pose_selection(seed: int = 0, data_dir=None, quick: bool = False, planar_sc
     """
     from pathlib import Path
 
+    from linkcal.identification.jacobians import exact_jacobian
+    from linkcal.measurement.pipeline import prepare_poses
     from linkcal.selection import search as selection
     from linkcal.selection.criteria import information_matrices
     from linkcal.thesis.models import DATA_DIR, load_thesis_table
-    from linkcal.identification.jacobians import exact_jacobian
-    from linkcal.measurement.pipeline import prepare_poses
     from linkcal.thesis.planar import simulate_study, thesis_cases
 
     folder = Path(DATA_DIR / "campaign" / "set1" if data_dir is None else data_dir)
@@ -361,8 +361,8 @@ def _naive_planar_pool(case, seed: int, subsets: int | None = None) -> float:
     """
     import time
 
-    from linkcal.selection import search as selection
     from linkcal.calibration.fit import calibrate
+    from linkcal.selection import search as selection
     from linkcal.thesis.planar import PlanarNoise, draw_pools, planar_chain, selection_blocks
 
     rng = np.random.default_rng([seed, case.number, 1])

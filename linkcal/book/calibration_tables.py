@@ -26,8 +26,13 @@ from linkcal.calibration.fit import calibrate
 from linkcal.calibration.workflow import model_errors
 from linkcal.kinematics.units import to_display
 from linkcal.thesis.models import MODELS, load_thesis_table, thesis_table_caption
-from linkcal.thesis.simulation import (NoiseSources, largest_rank, monte_carlo,
-                                       simulate_calibration, simulated_measurements)
+from linkcal.thesis.simulation import (
+    NoiseSources,
+    largest_rank,
+    monte_carlo,
+    simulate_calibration,
+    simulated_measurements,
+)
 
 __all__ = ["MM", "DEG", "SIMULATED_CASES", "READINGS", "NESTED", "rms_stages", "rms_comparison",
            "parameter_comparison", "record_rms", "record_parameters", "rms_table",

@@ -13,8 +13,16 @@ import sys
 from pathlib import Path
 
 from linkcal.book import scorecard
-from linkcal.book.notebooks import (GOLDEN_DIR, INJECTED_TAG, ROOT, chapter_files, code_cells, execute_chapter,
-                                    golden_parameters, read_chapter)
+from linkcal.book.notebooks import (
+    GOLDEN_DIR,
+    INJECTED_TAG,
+    ROOT,
+    chapter_files,
+    code_cells,
+    execute_chapter,
+    golden_parameters,
+    read_chapter,
+)
 from linkcal.book.scorecard import RECORD_TO_ENV
 
 __all__ = ["strip_volatile_metadata", "snapshot_records", "make_golden", "main"]

@@ -197,9 +197,9 @@ def logging_kernel_manager(extra_env: dict, log_path, on_start=None, die_with_pa
     started it ends (``PR_SET_PDEATHSIG``), so use it only from the main thread of a process that
     runs one chapter, such as a batch worker.
     """
-    from jupyter_client import AsyncKernelManager
-
     import signal
+
+    from jupyter_client import AsyncKernelManager
 
     parent_pid = os.getpid()
     prctl = _prctl() if die_with_parent else None

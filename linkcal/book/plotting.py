@@ -6,9 +6,9 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-from linkcal.kinematics.pose_errors import rotation_error, translation_error
 from linkcal.kinematics import fourbar
 from linkcal.kinematics.chain import Chain
+from linkcal.kinematics.pose_errors import rotation_error, translation_error
 
 __all__ = ["linkage_polylines", "draw_linkage", "draw_frame", "fourbar_world_points", "VERDICT_COLOURS",
            "draw_scorecard", "draw_selection_errors", "draw_straight_lines", "draw_log_rates"]

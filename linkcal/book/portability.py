@@ -21,7 +21,6 @@ because older OpenBLAS builds compute wrong results without them.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import re

@@ -18,8 +18,13 @@ from linkcal.book.scorecard import Rule, stricter_rules
 from linkcal.book.tables import book_table, with_error
 from linkcal.selection.criteria import CRITERIA
 from linkcal.thesis import planar
-from linkcal.thesis.models import (RATIO_COLUMNS, load_thesis_table, pool_ratios,
-                                   thesis_pool_ratios, thesis_table_caption)
+from linkcal.thesis.models import (
+    RATIO_COLUMNS,
+    load_thesis_table,
+    pool_ratios,
+    thesis_pool_ratios,
+    thesis_table_caption,
+)
 
 __all__ = ["SYNTHETIC", "CRITERIA_RULE", "RMS_RULE", "ROTATION_RULE", "ROTATED", "RMS_RULES",
            "SPREAD_RULE", "SPREAD_RULES", "TIME_RULE", "POSES_RULE", "RATIO_RULE", "EXHAUSTIVE_RULES",

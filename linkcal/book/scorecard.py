@@ -43,11 +43,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from linkcal.thesis.models import DATA_DIR, DERIVED_TABLES, load_thesis_table
-from linkcal.errors import InputError, LinkcalError
-from linkcal.files import json_scalar, write_json_atomic
 from linkcal.book.notebooks import BOOK_DIR, ROOT, chapter_parameters, execute_chapter, logging_kernel_manager
 from linkcal.book.tables import NOISE_FLOOR
+from linkcal.errors import InputError, LinkcalError
+from linkcal.files import json_scalar, write_json_atomic
+from linkcal.thesis.models import DATA_DIR, DERIVED_TABLES, load_thesis_table
 
 __all__ = ["STORE_ENV", "RECORD_TO_ENV", "RECORD_DIGITS", "recorded_value", "VERDICTS", "AGREEING", "Rule", "ChapterResults", "store_dir", "fingerprint",
            "thesis_tables", "chapter_of", "load_records", "stale_chapters", "collect", "load_snapshot",

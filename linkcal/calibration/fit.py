@@ -39,8 +39,8 @@ import pandas as pd
 from scipy.optimize import OptimizeResult, least_squares, minimize
 from scipy.spatial.transform import Rotation
 
-from linkcal.kinematics.chain import Chain
 from linkcal.errors import InputError, LinkcalError
+from linkcal.kinematics.chain import Chain
 from linkcal.kinematics.pose_errors import pose_error_components, pose_error_rms
 from linkcal.kinematics.transforms import euler_zyx_from_transform
 from linkcal.kinematics.units import DISPLAY_UNIT, to_display

@@ -38,19 +38,40 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pandas as pd
 
-from linkcal.calibration.fit import (DEFAULT_ROTATION_WEIGHT, WORK_BYTES, CalibrationResult, RankDeficientError,
-                                     calibrate, chain_with_values, check_bounds, forward_in_chunks, pose_chunks,
-                                     pose_residuals)
-from linkcal.kinematics.pose_errors import (pose_error_components, pose_error_distance_angle_rms,
-                                              pose_error_rms, position_distance, rotation_error)
+from linkcal.calibration.fit import (
+    DEFAULT_ROTATION_WEIGHT,
+    WORK_BYTES,
+    CalibrationResult,
+    RankDeficientError,
+    calibrate,
+    chain_with_values,
+    check_bounds,
+    forward_in_chunks,
+    pose_chunks,
+    pose_residuals,
+)
+from linkcal.calibration.registration import Registration, register_frames
 from linkcal.errors import InputError
 from linkcal.files import json_scalar
 from linkcal.identification import jacobians
 from linkcal.identification.identifiability import DEFAULT_RTOL, dependent_groups, numerical_rank, propose_held
-from linkcal.calibration.registration import Registration, register_frames
 from linkcal.kinematics.chain import Chain
-from linkcal.kinematics.frames import (ROTATION_KEYS, TRANSLATION_KEYS, frame_parameters, human_values,
-                                       partly_held, regular_frames, regular_values)
+from linkcal.kinematics.frames import (
+    ROTATION_KEYS,
+    TRANSLATION_KEYS,
+    frame_parameters,
+    human_values,
+    partly_held,
+    regular_frames,
+    regular_values,
+)
+from linkcal.kinematics.pose_errors import (
+    pose_error_components,
+    pose_error_distance_angle_rms,
+    pose_error_rms,
+    position_distance,
+    rotation_error,
+)
 from linkcal.kinematics.units import ANGLE, DISPLAY_UNIT, LENGTH, to_display
 from linkcal.measurement.filtering import CUTOFF_FACTOR, error_cutoffs
 from linkcal.measurement.pipeline import split_poses

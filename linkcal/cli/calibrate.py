@@ -12,9 +12,19 @@ from pathlib import Path
 
 import numpy as np
 
-from linkcal.cli.args import (CALIBRATION_MEMORY_LIMIT_MB, add_chain_arguments, add_ignore_columns_argument,
-                              add_poses_argument, chain_from_args, check_limit, default_recording_from_args,
-                              finite_float, non_negative_int, positive_float, poses_from_args)
+from linkcal.cli.args import (
+    CALIBRATION_MEMORY_LIMIT_MB,
+    add_chain_arguments,
+    add_ignore_columns_argument,
+    add_poses_argument,
+    chain_from_args,
+    check_limit,
+    default_recording_from_args,
+    finite_float,
+    non_negative_int,
+    poses_from_args,
+    positive_float,
+)
 from linkcal.errors import InputError
 from linkcal.files import check_output
 

@@ -14,10 +14,23 @@ import sys
 
 import numpy as np
 
-from linkcal.cli.args import (LinkcalParser, add_chain_arguments, add_measurement_argument, add_poses_argument,
-                              add_report_limits, chain_from_args, check_report_limits, float_range, measurement_for,
-                              plausible_number, int_range, poses_from_args, positive_float, positive_int,
-                              non_negative_int)
+from linkcal.cli.args import (
+    LinkcalParser,
+    add_chain_arguments,
+    add_measurement_argument,
+    add_poses_argument,
+    add_report_limits,
+    chain_from_args,
+    check_report_limits,
+    float_range,
+    int_range,
+    measurement_for,
+    non_negative_int,
+    plausible_number,
+    poses_from_args,
+    positive_float,
+    positive_int,
+)
 from linkcal.errors import InputError, LinkcalError
 from linkcal.kinematics.transforms import euler_zyx_from_transform
 from linkcal.kinematics.units import ANGLE, LENGTH

@@ -12,11 +12,19 @@ import json
 import textwrap
 from pathlib import Path
 
-from linkcal.thesis import campaign as twin
-from linkcal.cli.args import (add_chain_arguments, default_recording_from_args, chain_from_args, finite_float, float_range, non_negative_int,
-                              parse_number, positive_float)
+from linkcal.cli.args import (
+    add_chain_arguments,
+    chain_from_args,
+    default_recording_from_args,
+    finite_float,
+    float_range,
+    non_negative_int,
+    parse_number,
+    positive_float,
+)
 from linkcal.errors import InputError, quote
 from linkcal.measurement.pipeline import PAIRINGS, REASONS, prepare_poses
+from linkcal.thesis import campaign as twin
 
 __all__ = ["register"]
 

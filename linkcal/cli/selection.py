@@ -13,9 +13,21 @@ import sys
 
 import numpy as np
 
-from linkcal.cli.args import (add_chain_arguments, default_recording_from_args, add_measurement_argument, add_poses_argument, chain_from_args,
-                              check_limit, finite_float, float_range, int_range, measurement_for, non_negative_int,
-                              poses_from_args, positive_float, positive_int)
+from linkcal.cli.args import (
+    add_chain_arguments,
+    add_measurement_argument,
+    add_poses_argument,
+    chain_from_args,
+    check_limit,
+    default_recording_from_args,
+    float_range,
+    int_range,
+    measurement_for,
+    non_negative_int,
+    poses_from_args,
+    positive_float,
+    positive_int,
+)
 from linkcal.errors import InputError
 from linkcal.selection.criteria import CONVENTIONS, CRITERIA
 from linkcal.thesis.models import DATA_DIR

@@ -23,12 +23,17 @@ radians; :func:`scale_lengths` re-expresses lengths in another unit
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from linkcal.errors import InputError
 from linkcal.kinematics import fourbar
 from linkcal.kinematics.chain import Chain, Term
 from linkcal.kinematics.transforms import invert_transform, rot_x, rot_y, rot_z, translation
+
+if TYPE_CHECKING:  # for annotations only: sympy is imported where it is used, so importing linkcal stays quick
+    import sympy as sp
 
 __all__ = ["METHODS", "TRANSLATION_ROWS", "exact_jacobian", "position_jacobian", "positions_and_jacobian",
            "numeric_jacobian",

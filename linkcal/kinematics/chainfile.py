@@ -35,8 +35,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from linkcal.kinematics.chain import CLOSURE_TYPES, LINK_KEYS, POSE6_KEYS, Chain, Closure, LinkRow, Term
 from linkcal.errors import InputError, quote
+from linkcal.kinematics.chain import CLOSURE_TYPES, LINK_KEYS, POSE6_KEYS, Chain, Closure, LinkRow, Term
 from linkcal.kinematics.fourbar import BRANCHES
 from linkcal.kinematics.parameters import ParameterSet
 from linkcal.kinematics.units import ANGLE, LENGTH, PLAUSIBLE, parse_quantity

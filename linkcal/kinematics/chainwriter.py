@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from linkcal.kinematics.chain import LINK_KEYS, POSE6_KEYS, Chain, LinkRow, Term
 from linkcal.errors import InputError
 from linkcal.files import write_text_atomic
+from linkcal.kinematics.chain import LINK_KEYS, POSE6_KEYS, Chain, LinkRow, Term
 from linkcal.kinematics.units import ANGLE, LENGTH
 
 __all__ = ["chain_text", "checked_chain_text", "write_chain"]
@@ -123,7 +123,7 @@ def chain_text(chain: Chain, values=None, name: str | None = None, title: str | 
         lines.append("closures:")
         for closure in chain.closures:
             if closure.type == "mimic":
-                entries = [f"type: mimic", f"master: {_name(closure.crank_joint)}",
+                entries = ["type: mimic", f"master: {_name(closure.crank_joint)}",
                            f"multiplier: {closure.multiplier:.17g}"]
             else:
                 entries = [f"type: {closure.type}", f"crank_joint: {_name(closure.crank_joint)}"]

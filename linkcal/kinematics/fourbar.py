@@ -185,10 +185,10 @@ def check_fourbar(ground, crank, coupler, follower, tolerance: float = 1e-12) ->
     lengths = np.array([ground, crank, coupler, follower], dtype=float)
     if np.any(~np.isfinite(lengths)) or np.any(lengths <= 0):
         raise FourBarAssemblyError(f"four-bar link lengths must be positive and finite, got {lengths}")
-    s, l = lengths.min(), lengths.max()
-    p_plus_q = lengths.sum() - s - l
-    if s + l < p_plus_q - tolerance:
+    shortest, longest = lengths.min(), lengths.max()
+    p_plus_q = lengths.sum() - shortest - longest
+    if shortest + longest < p_plus_q - tolerance:
         return "grashof"
-    if s + l > p_plus_q + tolerance:
+    if shortest + longest > p_plus_q + tolerance:
         return "non-grashof"
     return "change-point"

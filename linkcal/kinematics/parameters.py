@@ -7,10 +7,14 @@ the one in-memory place that carries them. Values are SI (metres, radians).
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from linkcal.kinematics.units import DISPLAY_UNIT, LENGTH, to_display
+
+if TYPE_CHECKING:  # for annotations only: pandas is imported where it is used, so importing linkcal stays quick
+    import pandas as pd
 
 __all__ = ["ParameterSet"]
 

@@ -44,10 +44,9 @@ from scipy.spatial.transform import Rotation
 from linkcal.errors import InputError, quote
 from linkcal.files import write_text_atomic
 from linkcal.kinematics.chain import POSE6_KEYS, Chain, Closure, LinkRow, Term
-from linkcal.kinematics.units import PLAUSIBLE
 from linkcal.kinematics.parameters import ParameterSet
 from linkcal.kinematics.transforms import axis_transform, invert_transform, pose6_transform
-from linkcal.kinematics.units import ANGLE, LENGTH
+from linkcal.kinematics.units import ANGLE, LENGTH, PLAUSIBLE
 
 __all__ = ["PARAMETERISATIONS", "MEASUREMENTS", "OFFSET_MODES", "FRAME_MODES", "AXIS_TOLERANCE",
            "IMPORT_ROUNDING", "EXPORT_DECIMALS", "MAX_URDF_BYTES", "UrdfFile", "UrdfJoint", "UrdfExport",

@@ -29,16 +29,27 @@ from pathlib import Path
 
 import numpy as np
 
-from linkcal.kinematics.chain import Chain
-from linkcal.measurement.encoders import angles_from_counts
 from linkcal.errors import InputError
-from linkcal.measurement.logs import (ENCODER_FILE, MISSING, OK, OUT_OF_VOLUME, TRACKER_FILE, EncoderLog, Recording, TrackerLog,
-                   check_set_folder, read_encoder_log, read_recording, read_tracker_log)
+from linkcal.kinematics.chain import Chain
+from linkcal.kinematics.pose_errors import pose_error_components, pose_error_rms, rotation_error, translation_error
+from linkcal.measurement.encoders import angles_from_counts
 from linkcal.measurement.filtering import SCREEN_MADS, SCREEN_REASON, error_cutoffs
+from linkcal.measurement.logs import (
+    ENCODER_FILE,
+    MISSING,
+    OK,
+    OUT_OF_VOLUME,
+    TRACKER_FILE,
+    EncoderLog,
+    Recording,
+    TrackerLog,
+    check_set_folder,
+    read_encoder_log,
+    read_recording,
+    read_tracker_log,
+)
 from linkcal.measurement.poses import PoseSet
 from linkcal.measurement.tracker import tool2world_from_quaternion
-from linkcal.kinematics.pose_errors import (pose_error_components, pose_error_rms, rotation_error,
-                                              translation_error)
 
 __all__ = ["PoseSet", "Pairing", "FilterResult", "MeasurementReport", "REASONS", "PAIRINGS",
            "joint_angles", "pair_first_sample", "pair_interpolated", "encoder_clock", "tracker_clock",

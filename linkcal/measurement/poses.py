@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -33,10 +34,21 @@ from linkcal.errors import InputError, quote
 from linkcal.kinematics.chain import Chain
 from linkcal.kinematics.transforms import euler_zyx_from_transform
 from linkcal.kinematics.units import ANGLE, LENGTH, PLAUSIBLE
-from linkcal.measurement.logs import (QUATERNION_COLUMNS, Columns, check_row_widths, check_unique_columns,
-                                      columns_by_name, format_values, read_csv_rows, read_unit_quaternions,
-                                      write_csv_lines)
+from linkcal.measurement.logs import (
+    QUATERNION_COLUMNS,
+    Columns,
+    check_row_widths,
+    check_unique_columns,
+    columns_by_name,
+    format_values,
+    read_csv_rows,
+    read_unit_quaternions,
+    write_csv_lines,
+)
 from linkcal.measurement.tracker import quaternion_from_tool2world, tool2world_from_quaternion
+
+if TYPE_CHECKING:  # for annotations only: pandas is imported where it is used, so importing linkcal stays quick
+    import pandas as pd
 
 __all__ = ["MEASUREMENTS", "PoseSet", "read_poses", "write_poses", "JOINT_UNITS", "LENGTH_UNITS", "ANGLE_UNITS"]
 

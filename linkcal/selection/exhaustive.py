@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from linkcal.selection.criteria import CRITERIA, criteria_from_singular_values
+from linkcal.selection.criteria import criteria_from_singular_values
 
 __all__ = ["TAIL_ROWS", "unrank_combination", "split_of", "prefix_ranks", "exhaustive_chunk", "merge_best",
            "exhaustive_distributed"]

@@ -219,7 +219,6 @@ def exchange_log_det(information, selected, max_rounds: int, min_gain: float, fa
     information = np.asarray(information, dtype=float)
     factors = pose_factors(information) if factors is None else factors
     n_poses, rank, _ = factors.shape
-    identity = np.eye(rank)
     selected = np.sort(np.asarray(selected, dtype=int))
     evaluations, rounds, swaps = 0, 0, []
     while rounds < max_rounds:

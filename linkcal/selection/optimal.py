@@ -48,9 +48,8 @@ import time
 import numpy as np
 
 from linkcal.errors import InputError
-from linkcal.selection.criteria import criteria_from_information
-from linkcal.selection.relaxation import BOUNDED_CRITERIA, linear_bound, relax
 from linkcal.selection.common import check_pool, selection_result
+from linkcal.selection.relaxation import BOUNDED_CRITERIA, linear_bound, relax
 from linkcal.selection.search import exchange_search
 
 __all__ = ["BOUNDED_CRITERIA", "optimal_search"]

@@ -23,13 +23,23 @@ from __future__ import annotations
 import itertools
 import math
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from linkcal.errors import InputError
 from linkcal.selection.common import SelectionResult, check_pool, pool_rank, selection_result, subset_criterion
-from linkcal.selection.criteria import (CRITERIA, check_convention, check_criterion, criteria_from_information,
-                                        criteria_from_singular_values, criteria_of_subsets)
+from linkcal.selection.criteria import (
+    CRITERIA,
+    check_convention,
+    check_criterion,
+    criteria_from_information,
+    criteria_from_singular_values,
+    criteria_of_subsets,
+)
+
+if TYPE_CHECKING:  # for annotations only: pandas is imported where it is used, so importing linkcal stays quick
+    import pandas as pd
 
 __all__ = ["SEARCHES", "EXHAUSTIVE_LIMIT", "SelectionResult", "pool_rank", "elimination_search", "random_search",
            "exhaustive_search", "exchange_search", "relaxation_bound", "naive_criterion",
@@ -407,8 +417,8 @@ def pose_information(chain, q, p=None, measurement: str = "pose") -> np.ndarray:
     -------
     array (N, n_free, n_free)
     """
-    from linkcal.selection.criteria import information_matrices
     from linkcal.identification.identifiability import measurement_blocks
+    from linkcal.selection.criteria import information_matrices
 
     blocks = measurement_blocks(chain, q, p, method="exact", measurement=measurement)
     return information_matrices(blocks[..., chain.parameters.free])

@@ -11,8 +11,7 @@ import numpy as np
 from linkcal.errors import InputError
 from linkcal.selection.common import SelectionResult
 from linkcal.selection.optimal import optimal_search
-from linkcal.selection.search import (SEARCHES, elimination_search, exchange_search, exhaustive_search,
-                                     random_search)
+from linkcal.selection.search import SEARCHES, elimination_search, exchange_search, exhaustive_search, random_search
 
 __all__ = ["select"]
 

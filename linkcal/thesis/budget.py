@@ -22,13 +22,19 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from linkcal.kinematics.pose_errors import pose_error_components, pose_error_rms
 from linkcal.kinematics.chain import Chain
-from linkcal.measurement.logs import ENCODER_FILE, TRACKER_FILE, read_tracker_log
+from linkcal.kinematics.pose_errors import pose_error_components, pose_error_rms
+from linkcal.measurement.logs import ENCODER_FILE, OK, TRACKER_FILE, read_tracker_log
 from linkcal.measurement.pipeline import prepare_poses_from_logs
-from linkcal.measurement.logs import OK
-from linkcal.measurement.tracker import (distance_to_line, fit_line, fit_rms, markers_from_tool2world,
-                                         static_position_rms, tool2world_from_markers, tool_distances)
+from linkcal.measurement.tracker import (
+    distance_to_line,
+    fit_line,
+    fit_rms,
+    markers_from_tool2world,
+    static_position_rms,
+    tool2world_from_markers,
+    tool_distances,
+)
 from linkcal.thesis import campaign as twin
 from linkcal.thesis.models import DATA_DIR
 

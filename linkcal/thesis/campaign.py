@@ -49,19 +49,38 @@ import yaml
 from scipy.spatial.transform import Rotation
 
 from linkcal import __version__
-from linkcal.kinematics.chain import Chain
-from linkcal.kinematics.chainwriter import checked_chain_text
-from linkcal.progress import progress_bar
-from linkcal.measurement.encoders import counts_from_angles
-from linkcal.thesis.models import COUNTS_PER_REVOLUTION, ENCODER_JOINTS as JOINTS, load_model
 from linkcal.errors import InputError
 from linkcal.files import write_text_atomic
-from linkcal.measurement.logs import (ENCODER_FILE, MISSING, OK, OUT_OF_VOLUME, TRACKER_FILE, EncoderLog, Recording, TrackerLog,
-                   write_encoder_log, write_recording, write_tracker_log)
-from linkcal.measurement.tracker import (END_EFFECTOR_TOOL, REFERENCE_MARKERS, REFERENCE_TOOL, fit_rms,
-                      markers_from_tool2world, quaternion_from_tool2world, tool2world_from_markers)
+from linkcal.kinematics.chain import Chain
+from linkcal.kinematics.chainwriter import checked_chain_text
 from linkcal.kinematics.transforms import pose6_transform
 from linkcal.kinematics.units import ANGLE, parse_quantity
+from linkcal.measurement.encoders import counts_from_angles
+from linkcal.measurement.logs import (
+    ENCODER_FILE,
+    MISSING,
+    OK,
+    OUT_OF_VOLUME,
+    TRACKER_FILE,
+    EncoderLog,
+    Recording,
+    TrackerLog,
+    write_encoder_log,
+    write_recording,
+    write_tracker_log,
+)
+from linkcal.measurement.tracker import (
+    END_EFFECTOR_TOOL,
+    REFERENCE_MARKERS,
+    REFERENCE_TOOL,
+    fit_rms,
+    markers_from_tool2world,
+    quaternion_from_tool2world,
+    tool2world_from_markers,
+)
+from linkcal.progress import progress_bar
+from linkcal.thesis.models import COUNTS_PER_REVOLUTION, load_model
+from linkcal.thesis.models import ENCODER_JOINTS as JOINTS
 from linkcal.yamlinput import load_yaml, read_text
 
 __all__ = ["SOURCES", "CampaignConfig", "VolumetricField", "Trajectory", "SetRecording", "LineRecording",

@@ -7,14 +7,16 @@
 from __future__ import annotations
 
 import re
-
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-
+from linkcal.errors import InputError
 from linkcal.kinematics.chain import Chain
 from linkcal.kinematics.chainfile import load_chain
-from linkcal.errors import InputError
 from linkcal.measurement.logs import Recording
+
+if TYPE_CHECKING:  # for annotations only: pandas is imported where it is used, so importing linkcal stays quick
+    import pandas as pd
 
 __all__ = ["DATA_DIR", "MODELS", "ENCODER_JOINTS", "COUNTS_PER_REVOLUTION", "model_path", "load_model",
            "thesis_recording", "load_thesis_table", "thesis_table_caption", "DERIVED_TABLES",

@@ -48,15 +48,15 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from linkcal.errors import InputError
 from linkcal.identification import jacobians
 from linkcal.kinematics.chain import Chain
 from linkcal.kinematics.chainfile import load_chain
-from linkcal.selection.criteria import CRITERIA, check_convention, criteria_from_information, information_matrices
-from linkcal.thesis.models import DATA_DIR, load_thesis_table
-from linkcal.errors import InputError
-from linkcal.progress import progress_bar, progress_enabled  # progress_enabled: part of this module's API
 from linkcal.kinematics.pose_errors import wrap_angle
+from linkcal.progress import progress_bar, progress_enabled  # progress_enabled: part of this module's API
+from linkcal.selection.criteria import CRITERIA, check_convention, criteria_from_information, information_matrices
 from linkcal.selection.search import elimination_search_batch
+from linkcal.thesis.models import DATA_DIR, load_thesis_table
 
 __all__ = ["PLANAR_CHAIN_FILE", "QUANTITIES", "RMS_DEFINITIONS", "JACOBIAN_ROWS", "MINIMUM_POSES",
            "PlanarCase", "PlanarNoise", "PlanarCaseResult", "planar_chain", "thesis_cases", "fit_positions",
@@ -417,7 +417,7 @@ def simulate_case(case: PlanarCase, noise: PlanarNoise = PlanarNoise(), rng: np.
     rng = np.random.default_rng(0) if rng is None else rng
     chain = planar_chain(link_length)
     truth = chain.parameters.nominal
-    n, d, k, v, l = case.repeats, case.available, case.selected, case.verification, case.subsets
+    n, d, k, v, subset_count = case.repeats, case.available, case.selected, case.verification, case.subsets
     _, q_meas, xy_meas = draw_pools(chain, rng, n, d + v, noise)
     q_pool, xy_pool, q_ver, xy_ver = q_meas[:, :d], xy_meas[:, :d], q_meas[:, d:], xy_meas[:, d:]
     information = information_matrices(
@@ -425,31 +425,31 @@ def simulate_case(case: PlanarCase, noise: PlanarNoise = PlanarNoise(), rng: np.
     m = len(truth)
     pool_criteria = criteria_from_information(information.sum(axis=1), m, convention)
 
-    subsets = np.sort(np.argsort(rng.random((n, l, d)), axis=2)[:, :, :k], axis=2)
+    subsets = np.sort(np.argsort(rng.random((n, subset_count, d)), axis=2)[:, :, :k], axis=2)
     baseline_criteria = _subset_criteria(information, subsets, m, convention)
-    baseline_start = truth + rng.normal(0.0, noise.parameters, size=(n, l, len(truth)))
+    baseline_start = truth + rng.normal(0.0, noise.parameters, size=(n, subset_count, len(truth)))
     criteria_start = truth + rng.normal(0.0, noise.parameters, size=(n, len(truth)))
 
     chosen = {c: elimination_search_batch(information, k, c, m, convention) for c in criteria}
 
-    pools = np.concatenate([np.repeat(np.arange(n), l)] + [np.arange(n) for _ in criteria])
-    poses = np.concatenate([subsets.reshape(n * l, k)] + [chosen[c] for c in criteria])
-    starts = np.concatenate([baseline_start.reshape(n * l, -1)] + [criteria_start for _ in criteria])
+    pools = np.concatenate([np.repeat(np.arange(n), subset_count)] + [np.arange(n) for _ in criteria])
+    poses = np.concatenate([subsets.reshape(n * subset_count, k)] + [chosen[c] for c in criteria])
+    starts = np.concatenate([baseline_start.reshape(n * subset_count, -1)] + [criteria_start for _ in criteria])
     results, by_definition, converged = _evaluate(
         chain, truth, q_pool[pools[:, None], poses], xy_pool[pools[:, None], poses],
         q_ver[pools], xy_ver[pools], starts, rms)
 
-    baseline = {key: value[:n * l].reshape(n, l) for key, value in results.items()}
+    baseline = {key: value[:n * subset_count].reshape(n, subset_count) for key, value in results.items()}
     baseline |= {c: baseline_criteria[c] for c in CRITERIA}
     selected = {}
     for i, c in enumerate(criteria):
-        part = slice(n * l + i * n, n * l + (i + 1) * n)
+        part = slice(n * subset_count + i * n, n * subset_count + (i + 1) * n)
         selected[c] = {key: value[part] for key, value in results.items()}
         selected[c]["criterion"] = _subset_criteria(information, chosen[c][:, None], m, convention)[c][:, 0]
     return PlanarCaseResult(
         case=case, noise=noise, rows=rows, convention=convention, rms=rms, link_length=link_length,
         pool_criteria=pool_criteria, baseline=baseline, selected=selected,
-        initial_rms_by_definition={key: value[:n * l].reshape(n, l) for key, value in by_definition.items()},
+        initial_rms_by_definition={key: value[:n * subset_count].reshape(n, subset_count) for key, value in by_definition.items()},
         converged_fraction=float(converged.mean()), seconds=time.perf_counter() - timer,
         extra={"selected_poses": chosen, "q_pool": q_pool})
 
