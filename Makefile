@@ -47,9 +47,11 @@ book-check: book
 	test -x $(CHROMIUM) || (apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y chromium)
 	$(BIN)/python -m linkcal.book.bookcheck _build/html
 
-# The inner loop: unit and property tests without kernels, notebooks or the book (tests marked
-# `slow` start Jupyter kernels or subprocess pipelines; make test runs them).
+# The inner loop: the lint (ruff, configured in pyproject.toml), then unit and property tests without
+# kernels, notebooks or the book (tests marked `slow` start Jupyter kernels or subprocess pipelines;
+# make test runs them).
 check: $(STAMP)
+	$(BIN)/ruff check linkcal tests
 	$(BIN)/python -m pytest -q $(PYTEST_PARALLEL) -m "not slow" --ignore=tests/golden tests
 
 # Everything, on both cores at once: the suite (unit, property, fuzz, batch, golden-notebook drift
@@ -65,8 +67,9 @@ suite-then-portability: $(STAMP)
 	$(MAKE) --no-print-directory suite
 	$(MAKE) --no-print-directory portability
 
-# The suite alone (what `make test` runs beside the book).
+# The suite alone (what `make test` runs beside the book), the lint first.
 suite: $(STAMP)
+	$(BIN)/ruff check linkcal tests
 	$(BIN)/python -m pytest $(PYTEST_PARALLEL) --nbval-lax --nbval-sanitize-with tests/nbval_sanitize.cfg tests
 
 # The golden notebooks and the tests of recorded numbers again, under the other floating-point

@@ -25,7 +25,8 @@ from pathlib import Path
 
 from linkcal.errors import InputError
 
-__all__ = ["file_kind", "check_output", "move_into_place", "write_bytes_atomic", "write_text_atomic", "write_json_atomic", "json_scalar"]
+__all__ = ["file_kind", "check_output", "move_into_place", "write_bytes_atomic", "write_text_atomic",
+           "write_json_atomic", "json_scalar"]
 
 _KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
           (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISSOCK, "a socket"))

@@ -22,7 +22,8 @@ CHROMIUM = bookcheck.CHROMIUM
 
 HEAD = """<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>{title}</title>
-<script>window.MathJax = {{"options": {{"processHtmlClass": "tex2jax_process|mathjax_process|math|output_area"}}}}</script>
+<script>window.MathJax = {{"options":
+  {{"processHtmlClass": "tex2jax_process|mathjax_process|math|output_area"}}}}</script>
 <script defer="defer" src="_static/mathjax/tex-chtml.js"></script>
 </head><body>
 <nav><a href="index.html">Home</a> <a href="good.html">Good</a> <a href="bad.html">Bad</a></nav>
@@ -44,16 +45,21 @@ INDEX = """<!DOCTYPE html>
 GOOD = HEAD.format(title="Good") + r"""
 <h1>Good page</h1>
 <p>Inline <span class="math notranslate nohighlight">\(x^2 + \alpha\)</span> math.</p>
-<div class="math notranslate nohighlight" id="equation-eq-good">\[\begin{bmatrix} a &amp; b \\ c &amp; d \end{bmatrix}\]</div>
-<p>See <a class="reference internal" href="#equation-eq-good">(1)</a> and <a class="reference internal" href="index.html#contents">the contents</a>.</p>
-<figure class="align-default" id="sec-figure"><img alt="a dot" src="_images/dot.png" /><figcaption>A dot.</figcaption></figure>
+<div class="math notranslate nohighlight"
+  id="equation-eq-good">\[\begin{bmatrix} a &amp; b \\ c &amp; d \end{bmatrix}\]</div>
+<p>See <a class="reference internal" href="#equation-eq-good">(1)</a> and <a class="reference internal"
+  href="index.html#contents">the contents</a>.</p>
+<figure class="align-default" id="sec-figure"><img alt="a dot"
+  src="_images/dot.png" /><figcaption>A dot.</figcaption></figure>
 """ + TAIL
 
 BAD = HEAD.format(title="Bad") + r"""
 <h1>Bad page</h1>
 <script>console.error("x")</script>
-<p>Rendered <span class="math notranslate nohighlight">\(y\)</span>, and one that is not: <span class="math notranslate nohighlight">z_1</span>.</p>
-<figure class="align-default" id="fig-missing"><img alt="missing" src="_images/missing.png" /><figcaption>Gone.</figcaption></figure>
+<p>Rendered <span class="math notranslate nohighlight">\(y\)</span>, and one that is not: <span
+  class="math notranslate nohighlight">z_1</span>.</p>
+<figure class="align-default" id="fig-missing"><img alt="missing"
+  src="_images/missing.png" /><figcaption>Gone.</figcaption></figure>
 <p><a class="reference internal" href="good.html#no-such-anchor">a broken cross-reference</a></p>
 """ + TAIL
 

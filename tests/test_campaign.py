@@ -110,7 +110,8 @@ def test_one_source_alone_changes_only_its_part():
     assert np.all(np.abs(gap) <= play + 1e-4) and np.all(np.abs(gap).max(axis=0) > 0.9 * play)
     doubled = twin.simulate_campaign(SHORT.with_sources(only=["backlash"], scales={"backlash": 2}), 3,
                                      sets=["a"]).sets[0]
-    gap2 = np.degrees(angles_from_counts(doubled.counts, ("J1", "J2", "J4", "J5"), doubled.recording.counts_per_revolution)
+    gap2 = np.degrees(angles_from_counts(doubled.counts, ("J1", "J2", "J4", "J5"),
+                                         doubled.recording.counts_per_revolution)
                       - doubled.q_true_encoder)
     assert np.abs(gap2).max(axis=0) == pytest.approx(2 * np.abs(gap).max(axis=0), rel=1e-3)
     quantised = twin.simulate_campaign(SHORT.with_sources(only=["quantisation"]), 3, sets=["a"]).sets[0]
@@ -129,7 +130,8 @@ def test_outliers_keep_a_low_indicator_and_bad_frames_raise_it():
     assert rms[kind == "outlier"].max() < 1e-9  # a reflection at the tool's own distances fits perfectly
     assert np.median(rms[kind == "bad frame"]) > 0.2e-3
     measured = tool2world_from_quaternion(recording.quaternion[ee], recording.translation[ee])
-    angle = np.arccos(np.clip((np.trace(np.swapaxes(measured[:, :3, :3], 1, 2) @ recording.tool2world_true[ee][:, :3, :3],
+    angle = np.arccos(np.clip((np.trace(np.swapaxes(measured[:, :3, :3], 1, 2)
+                                        @ recording.tool2world_true[ee][:, :3, :3],
                                         axis1=1, axis2=2) - 1) / 2, -1, 1))
     assert np.degrees(angle[kind == "outlier"]).min() > 5
 
@@ -149,7 +151,8 @@ def test_motion_stays_inside_its_documented_limits():
     limits = twin.motion_limits(config.motion)
     for j, joint in enumerate(("J1", "J2", "J4", "J5")):
         low, high = limits[joint]
-        assert low - 1e-12 <= recording.q_true_encoder[:, j].min() and recording.q_true_encoder[:, j].max() <= high + 1e-12
+        assert (low - 1e-12 <= recording.q_true_encoder[:, j].min()
+                and recording.q_true_encoder[:, j].max() <= high + 1e-12)
     pitch = recording.q_true_encoder[:, [0, 2, 3]].sum(axis=1)
     assert np.degrees(np.abs(pitch)).max() <= config.motion.pitch_half_range_deg + 1e-9
 

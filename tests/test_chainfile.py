@@ -88,7 +88,8 @@ def test_malformed_files_name_line_and_column(old, new, line, fragment):
 
 
 def test_parameter_used_with_two_kinds():
-    error = error_for(PLANAR.replace("alpha: 0, beta: 0}\n  - {theta: {joint: q2", "alpha: L1, beta: 0}\n  - {theta: {joint: q2", 1))
+    error = error_for(PLANAR.replace("alpha: 0, beta: 0}\n  - {theta: {joint: q2",
+                                     "alpha: L1, beta: 0}\n  - {theta: {joint: q2", 1))
     assert "used as a angle" in str(error) or "used as an angle" in str(error) or "as a angle" in str(error)
 
 
@@ -144,7 +145,8 @@ BASE_EULER = PLANAR.replace("links:", "world_to_base: {x: 0.5, rz: wrz, ry: wry,
 
 
 def quaternion_text(q):
-    return PLANAR.replace("links:", f"world_to_base: {{x: 0.5, rz: wrz, ry: wry, quaternion: {[float(v) for v in q]}}}\nlinks:") \
+    return PLANAR.replace("links:",
+                          f"world_to_base: {{x: 0.5, rz: wrz, ry: wry, quaternion: {[float(v) for v in q]}}}\nlinks:") \
         .replace("parameters:\n", "parameters:\n  wrz: {}\n  wry: {}\n")
 
 

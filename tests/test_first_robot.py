@@ -146,7 +146,8 @@ def far_frames(chain, rng, measurement):
     p = chain.parameters
     values = p.nominal.copy()
     direction = rng.normal(size=3)
-    frames = {"world": (direction / np.linalg.norm(direction) * rng.uniform(1.5, 3.0), Rotation.random(random_state=rng)),
+    frames = {"world": (direction / np.linalg.norm(direction) * rng.uniform(1.5, 3.0),
+                        Rotation.random(random_state=rng)),
               "tool": (rng.uniform(-0.15, 0.15, 3), Rotation.random(random_state=rng))}
     for prefix, (position, rotation) in frames.items():
         for axis, v in zip("xyz", position):

@@ -220,7 +220,8 @@ def test_low_rank_searches_equal_the_direct_evaluation(models, panda_for_positio
         configurations = chain.random_configurations(rng, n_poses)
         information = selection.pose_information(chain, configurations, measurement=measurement)
         assert selection.pool_rank(information) == information.shape[-1]  # the low-rank updates apply
-        fast, direct = (elimination_search(information, keep, "O1", convention, low_rank=flag) for flag in (True, False))
+        fast, direct = (elimination_search(information, keep, "O1", convention, low_rank=flag)
+                        for flag in (True, False))
         assert fast.selected.tolist() == direct.selected.tolist()
         assert fast.extra["removed_in_order"].tolist() == direct.extra["removed_in_order"].tolist()
         assert fast.evaluations == direct.evaluations
@@ -270,7 +271,8 @@ def test_low_rank_elimination_hands_singular_subsets_to_the_direct_evaluation(po
 
 
 def test_low_rank_exchange_from_a_singular_start_equals_the_direct_one(models, rng):
-    information = information_matrices(exact_jacobian(models[1], random_joints(rng, 12))[..., models[1].parameters.free])
+    information = information_matrices(
+        exact_jacobian(models[1], random_joints(rng, 12))[..., models[1].parameters.free])
     information[:3] = 0.0  # a start of poses 0 to 2 has no information: no inverse to update
     start = [0, 1, 2, 3]
     fast, direct = (exchange_search(information, 4, "O1", start=start, low_rank=flag) for flag in (True, False))

@@ -53,7 +53,8 @@ def test_dh_special_case(theta, d, a, alpha):
 @pytest.mark.parametrize("theta,a,alpha,beta", [(0.3, 0.5, -0.7, 0.2), (1.0, -0.1, 0.01, -0.05)])
 def test_mdh_special_case(theta, a, alpha, beta):
     """With d = 0 eq. 3.10 is Hayati's transform Rot(z,θ) Trans(x,a) Rot(x,α) Rot(y,β) (eq. 3.7)."""
-    expected = transforms.rot_z(theta) @ transforms.translation(a, 0, 0) @ transforms.rot_x(alpha) @ transforms.rot_y(beta)
+    expected = (transforms.rot_z(theta) @ transforms.translation(a, 0, 0) @ transforms.rot_x(alpha)
+                @ transforms.rot_y(beta))
     np.testing.assert_allclose(transforms.link_transform(theta, 0.0, a, alpha, beta), expected, atol=1e-15)
     # Hayati's row has no translation along the joint axis.
     assert transforms.link_transform(theta, 0.0, a, alpha, beta)[2, 3] == 0.0

@@ -88,7 +88,8 @@ def _configurations(chain, q):
 def test_imported_forward_kinematics_matches_the_urdf(path, base, tip, rng):
     chain = chain_from_urdf(path, base, tip)
     q = chain.random_configurations(rng, 200)
-    position, rotation = pose_differences(chain.forward(q), reference_forward(path, base, tip, _configurations(chain, q)))
+    position, rotation = pose_differences(chain.forward(q),
+                                          reference_forward(path, base, tip, _configurations(chain, q)))
     # the import writes 1.57079632679 (UR5) as 90 deg: the URDF's digits cannot tell them apart (5e-12 rad)
     assert position < 1e-10 and rotation < 1e-10
 
@@ -219,7 +220,7 @@ _ARM = """<robot name="arm">
   <joint name="fixed_end" type="fixed"><parent link="l2"/><child link="l3"/><origin xyz="0.1 0.05 0" rpy="0 0 1"/></joint>
   <joint name="side_joint" type="fixed"><parent link="l1"/><child link="side"/></joint>
 </robot>
-"""
+"""  # noqa: E501 - fixture file: wrapping it would move the lines its URDF errors cite
 
 
 def _arm(tmp_path, j2_type="revolute", j2_axis="0 0.6 0.8", j2_extra=""):
@@ -234,7 +235,8 @@ def test_mimic_joint_becomes_a_closure(tmp_path, rng):
     assert chain.joints == ("j1",)
     assert [(c.type, c.crank_joint, c.multiplier) for c in chain.closures] == [("mimic", "j1", -1.5)]
     q = chain.random_configurations(rng, 50)
-    position, rotation = pose_differences(chain.forward(q), reference_forward(path, "base", "l3", _configurations(chain, q)))
+    position, rotation = pose_differences(chain.forward(q),
+                                          reference_forward(path, "base", "l3", _configurations(chain, q)))
     assert position < 1e-10 and rotation < 1e-10
     np.testing.assert_allclose(exact_jacobian(chain, q[:5]), numeric_jacobian(chain, q[:5], scheme="central"),
                                atol=1e-8)
@@ -248,8 +250,10 @@ def test_mimic_joint_becomes_a_closure(tmp_path, rng):
     ({"j2_axis": "0 0 2"}, "base", "l3", r"\[joint j2 <axis>\] joint 'j2' has axis \(0 0 2\), not a unit vector"),
     ({}, "side", "l3", r"link 'l3' is not below link 'side'.*would branch"),
     ({}, "base", "gripper", r"no link named 'gripper' for the tip"),
-    ({"j2_extra": '<mimic joint="j9"/>'}, "base", "l3", r"\[joint j2 <mimic>\] joint 'j2' mimics 'j9', which is no joint"),
-    ({"j2_extra": '<mimic joint="fixed_end"/>'}, "base", "l3", r"joint 'j2' mimics 'fixed_end', which is not an actuated"),
+    ({"j2_extra": '<mimic joint="j9"/>'}, "base", "l3",
+     r"\[joint j2 <mimic>\] joint 'j2' mimics 'j9', which is no joint"),
+    ({"j2_extra": '<mimic joint="fixed_end"/>'}, "base", "l3",
+     r"joint 'j2' mimics 'fixed_end', which is not an actuated"),
 ])
 def test_unrepresentable_elements_are_one_line_errors(tmp_path, change, base, tip, message):
     path = _arm(tmp_path, **change)
@@ -286,7 +290,7 @@ parameters:
   o1: {nominal: 4}
   L: {nominal: 15}
   t: {nominal: 10}
-"""
+"""  # noqa: E501 - fixture file: one link row per line, as chain files are written, and its errors cite lines
 
 
 def _hand_chain(axis="[0, 0.6, 0.8]"):

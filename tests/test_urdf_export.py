@@ -100,7 +100,8 @@ def test_calibrated_chain_written_into_the_robots_urdf_changes_only_origins(path
     assert changed == calibrated_joints and len(calibrated_joints) == chain.n_joints - 1
     # the text too: every changed line is an <origin> line, and comments and layout are kept
     diff = [line for line in difflib.unified_diff(path.read_text().splitlines(), out.read_text().splitlines(),
-                                                  lineterm="", n=0) if line[:1] in "+-" and line[:3] not in ("+++", "---")]
+                                                  lineterm="", n=0)
+            if line[:1] in "+-" and line[:3] not in ("+++", "---")]
     assert len(diff) == 2 * len(calibrated_joints) and all("<origin " in line for line in diff)
     assert all("0000000000" not in line.split('"')[1] for line in diff if line.startswith("+"))  # no float noise
     assert {c.element for c in urdf_diff(path, out)} == {f"joint {j} <origin>" for j in calibrated_joints}
@@ -283,7 +284,7 @@ _MIMIC = """<robot name="pair">
   <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
     <origin xyz="0.4 0 0"/><axis xyz="0 0.6 0.8"/><mimic joint="j1" multiplier="-1.5" offset="0.2"/></joint>
 </robot>
-"""
+"""  # noqa: E501 - fixture file: wrapping it would move the lines its URDF errors cite
 
 
 def test_a_folded_offset_of_a_mimicked_joint_moves_the_mimic_offset(tmp_path, rng):

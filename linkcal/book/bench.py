@@ -199,7 +199,8 @@ def _pose_selection(seed: int = 0, data_dir=None, quick: bool = False, planar_sc
         records.append(BenchRecord(
             "certified optimal search (branch and bound), 50 of 100 poses, O1, model 1", seconds, None, None,
             f"{'proven optimal' if certified.extra['optimal'] else 'not proven'}, gap "
-            f"{certified.extra['gap']:.2g}, {certified.extra['nodes']} nodes; thesis 6.3: exhaustive search not feasible"))
+            f"{certified.extra['gap']:.2g}, {certified.extra['nodes']} nodes; "
+            "thesis 6.3: exhaustive search not feasible"))
         chain4 = load_model(4)
         calibration4, _, _ = prepare_poses(folder, chain4, seed=seed)
         pool = selection.draw_pool(len(calibration4), 25, selection.pool_generator(seed, 25))

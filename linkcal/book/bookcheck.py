@@ -262,7 +262,8 @@ _JS_MATH = r"""() => {
       if (item.root && item.root.walkTree) item.root.walkTree((node) => {
         if (bad) return;
         if (node.isKind('merror')) {
-          bad = 'MathJax error' + (node.attributes.get('data-mjx-error') ? ' "' + node.attributes.get('data-mjx-error') + '"' : '');
+          const message = node.attributes.get('data-mjx-error');
+          bad = 'MathJax error' + (message ? ' "' + message + '"' : '');
         } else if (node.isKind('mtext') && node.attributes.get('mathcolor') === 'red') {
           const text = node.childNodes.map(c => (c.getText ? c.getText() : '')).join('');
           if (text.startsWith('\\')) bad = 'undefined control sequence ' + text;

@@ -49,7 +49,8 @@ from linkcal.errors import InputError, LinkcalError
 from linkcal.files import json_scalar, write_json_atomic
 from linkcal.thesis.models import DATA_DIR, DERIVED_TABLES, load_thesis_table
 
-__all__ = ["STORE_ENV", "RECORD_TO_ENV", "RECORD_DIGITS", "recorded_value", "VERDICTS", "AGREEING", "Rule", "ChapterResults", "store_dir", "fingerprint",
+__all__ = ["STORE_ENV", "RECORD_TO_ENV", "RECORD_DIGITS", "recorded_value", "VERDICTS", "AGREEING", "Rule",
+           "ChapterResults", "store_dir", "fingerprint",
            "thesis_tables", "chapter_of", "load_records", "stale_chapters", "collect", "load_snapshot",
            "score", "summary", "grouped",
            "GROUPS", "table_key", "table_title", "describe_coverage", "stricter_rules",

@@ -308,7 +308,8 @@ class CalibrationReport:
                                                                            result.free) if f])))
         parameters = [{"name": row.parameter, "unit": row.unit, "nominal": json_scalar(float(row.nominal)),
                        "updated": json_scalar(float(row.updated)), "change": json_scalar(float(row.change)),
-                       "std": None if row.at_bound else json_scalar(float(row.std)), "bound": json_scalar(float(bounds[row.parameter])),
+                       "std": None if row.at_bound else json_scalar(float(row.std)),
+                       "bound": json_scalar(float(bounds[row.parameter])),
                        "at_bound": bool(row.at_bound),
                        "poorly_identified": row.parameter in self.poorly_identified}
                       for row in table.itertuples()]

@@ -131,7 +131,8 @@ def register(subparsers) -> None:
                     "before anything runs. After an interruption the same command resumes: complete runs are "
                     "skipped, incomplete ones re-run. Spec format: README.md, 'Batch runs'.",
     )
-    parser.add_argument("spec", type=Path, metavar="SPEC.yaml", help="the batch spec (e.g. book/batch/planar_sweep.yaml)")
+    parser.add_argument("spec", type=Path, metavar="SPEC.yaml",
+                        help="the batch spec (e.g. book/batch/planar_sweep.yaml)")
     parser.add_argument("--workers", type=_workers, default=os.cpu_count() or 1, metavar="N",
                         help=f"local worker processes, each running one chapter at a time (default: the number "
                              f"of cores, {os.cpu_count()}); ignored with --scheduler")

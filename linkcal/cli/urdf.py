@@ -208,7 +208,7 @@ def register(subparsers) -> None:
                      help="the instrument frame's link (default calibration_world; its joint NAME_joint)")
     exp.add_argument("--tool-link", default="calibrated_tool", metavar="NAME",
                      help="the calibrated tool frame's link (default calibrated_tool; its joint NAME_joint)")
-    exp.add_argument("--robot-name", type=printable_name, metavar="NAME", help="the <robot name> (default: the chain's name; not with "
-                                                          "--into)")
+    exp.add_argument("--robot-name", type=printable_name, metavar="NAME",
+                     help="the <robot name> (default: the chain's name; not with --into)")
     exp.add_argument("--json", action="store_true", help="print one JSON object")
     exp.set_defaults(handler=_command_export)

@@ -147,8 +147,8 @@ class _Reader:
 
     # ---------------------------------------------------------------- terms
     def constant(self, value, kind, where, mark, size_checked: bool = True) -> float:
-        """A finite constant in SI; beyond :data:`~linkcal.kinematics.units.PLAUSIBLE` an error unless not ``size_checked``
-        (bounds: calibration checks their size, ``linkcal.calibration.fit.check_bounds``)."""
+        """A finite constant in SI; beyond :data:`~linkcal.kinematics.units.PLAUSIBLE` an error unless not
+        ``size_checked`` (bounds: calibration checks their size, ``linkcal.calibration.fit.check_bounds``)."""
         if isinstance(value, str) and len(value) > 100:
             raise self.error(f"{quote(value)} is not a number or a quantity", mark, where)
         if kind not in self.units and _is_bare_number(value) and float(value) != 0.0:

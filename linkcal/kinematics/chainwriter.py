@@ -28,7 +28,8 @@ _POSE6_KINDS = {"x": LENGTH, "y": LENGTH, "z": LENGTH, "rz": ANGLE, "ry": ANGLE,
 
 def _number(value_si: float, kind: str) -> str:
     """A bare number in the file's units (mm, deg); ``-0`` is written as ``0``."""
-    display = float(value_si) * 1e3 if kind == LENGTH else math.degrees(value_si)  # inf past a double: refused on read-back
+    # inf past a double: refused on read-back
+    display = float(value_si) * 1e3 if kind == LENGTH else math.degrees(value_si)
     text = f"{display:.15g}"
     return "0" if text in ("0", "-0") else text
 

@@ -614,8 +614,8 @@ def urdf_from_chain(chain: Chain, values=None, robot_name: str | None = None):
     base_link = unique(chain.links[0].source)
     links = [yourdfpy.Link(name=world_link), yourdfpy.Link(name=base_link)]
     world = constant(pose6_transform(*(value(chain.world_to_base[k]) for k in POSE6_KEYS)))
-    joints = [yourdfpy.Joint(name=unique("world_to_base", used_joints), type="fixed", parent=world_link, child=base_link,
-                             origin=world)]
+    joints = [yourdfpy.Joint(name=unique("world_to_base", used_joints), type="fixed", parent=world_link,
+                             child=base_link, origin=world)]
     limits = chain.limits()
     mimics = {c.name: c for c in chain.closures}
     current_link, pending = base_link, np.eye(4)
@@ -657,8 +657,8 @@ def urdf_from_chain(chain: Chain, values=None, robot_name: str | None = None):
     tool = constant(pose6_transform(*(value(chain.tool[k]) for k in POSE6_KEYS)))
     tool_link = unique((chain.urdf or {}).get("tip", "tool"))
     links.append(yourdfpy.Link(name=tool_link))
-    joints.append(yourdfpy.Joint(name=unique("tool_joint", used_joints), type="fixed", parent=current_link, child=tool_link,
-                                 origin=pending @ tool))
+    joints.append(yourdfpy.Joint(name=unique("tool_joint", used_joints), type="fixed", parent=current_link,
+                                 child=tool_link, origin=pending @ tool))
     robot = yourdfpy.Robot(name=robot_name or chain.name, links=links, joints=joints)
     return yourdfpy.URDF(robot=robot, build_scene_graph=False, load_meshes=False)
 
@@ -1106,7 +1106,8 @@ def export_urdf_into(chain: Chain, into, values=None, out=None, offsets: str = "
         text = tree_text  # the elements could not be matched to the file's characters: lxml writes the tree
     result = UrdfExport(text=text, changes=[], warnings=notes, frames_text=frames_yaml, frames_snippet=frames_snippet,
                         offsets_text=_offsets_text(chain, joint_offsets, fold) if offsets in ("file", "both") else None)
-    result.changes = _diff_trees(etree.fromstring(source.data, _parser()), etree.fromstring(text.encode("utf-8"), _parser()))
+    result.changes = _diff_trees(etree.fromstring(source.data, _parser()),
+                                 etree.fromstring(text.encode("utf-8"), _parser()))
     if out is not None:
         result.write(out)
     return result

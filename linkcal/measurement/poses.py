@@ -262,7 +262,8 @@ def _layout(header: list[str], chain: Chain, source: str, ignore=(), require_ign
                 units = " or ".join(f"{stem}_{u}" for u in JOINT_UNITS[kind])
                 raise error(f"{stem} is a {kind} joint: its column is {units}, not {quote(name)}", name, position)
             if stem in joint_columns:
-                raise error(f"joint {stem} has two columns, {quote(joint_columns[stem])} and {quote(name)}", name, position)
+                raise error(f"joint {stem} has two columns, {quote(joint_columns[stem])} and {quote(name)}",
+                            name, position)
             joint_columns[stem] = name
         elif stem in _AXES:
             if unit not in LENGTH_UNITS:
@@ -310,7 +311,8 @@ def _check_ids(columns: Columns) -> tuple[str, ...]:
         if not value:
             raise columns.error("empty id", "id", row)
         if value in seen:
-            raise columns.error(f"id {quote(value)} repeats the id of line {int(columns.lines[seen[value]])}", "id", row)
+            raise columns.error(f"id {quote(value)} repeats the id of line {int(columns.lines[seen[value]])}",
+                                "id", row)
         seen[value] = row
     return tuple(ids)
 

@@ -84,10 +84,12 @@ from linkcal.thesis.models import ENCODER_JOINTS as JOINTS
 from linkcal.yamlinput import load_yaml, read_text
 
 __all__ = ["SOURCES", "CampaignConfig", "VolumetricField", "Trajectory", "SetRecording", "LineRecording",
-           "Lab", "Campaign", "measure_markers", "command_line", "default_config", "config_from_dict", "config_to_dict", "load_config", "true_chain_values",
+           "Lab", "Campaign", "measure_markers", "command_line", "default_config", "config_from_dict", "config_to_dict",
+           "load_config", "true_chain_values",
            "motion_limits", "play_operator", "draw_trajectory", "draw_volumetric_field", "draw_compliance_field",
            "deflect", "simulate_set", "simulate_line",
-           "simulate_campaign", "write_campaign", "check_campaign_destination", "CAMPAIGN_FILE", "TRUTH_FILE", "LINES_DIR"]
+           "simulate_campaign", "write_campaign", "check_campaign_destination", "CAMPAIGN_FILE", "TRUTH_FILE",
+           "LINES_DIR"]
 
 CAMPAIGN_FILE = "campaign.yaml"
 TRUTH_FILE = "truth.yaml"

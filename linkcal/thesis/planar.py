@@ -449,7 +449,8 @@ def simulate_case(case: PlanarCase, noise: PlanarNoise = PlanarNoise(), rng: np.
     return PlanarCaseResult(
         case=case, noise=noise, rows=rows, convention=convention, rms=rms, link_length=link_length,
         pool_criteria=pool_criteria, baseline=baseline, selected=selected,
-        initial_rms_by_definition={key: value[:n * subset_count].reshape(n, subset_count) for key, value in by_definition.items()},
+        initial_rms_by_definition={key: value[:n * subset_count].reshape(n, subset_count)
+                                   for key, value in by_definition.items()},
         converged_fraction=float(converged.mean()), seconds=time.perf_counter() - timer,
         extra={"selected_poses": chosen, "q_pool": q_pool})
 
