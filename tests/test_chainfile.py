@@ -5,9 +5,9 @@ import textwrap
 import numpy as np
 import pytest
 
+from linkcal.errors import InputError
 from linkcal.kinematics.chainfile import chain_from_text, load_chain
 from linkcal.thesis.models import model_path
-from linkcal.errors import InputError
 
 PLANAR = """\
 name: planar-2r
@@ -88,7 +88,8 @@ def test_malformed_files_name_line_and_column(old, new, line, fragment):
 
 
 def test_parameter_used_with_two_kinds():
-    error = error_for(PLANAR.replace("alpha: 0, beta: 0}\n  - {theta: {joint: q2", "alpha: L1, beta: 0}\n  - {theta: {joint: q2", 1))
+    error = error_for(PLANAR.replace("alpha: 0, beta: 0}\n  - {theta: {joint: q2",
+                                     "alpha: L1, beta: 0}\n  - {theta: {joint: q2", 1))
     assert "used as a angle" in str(error) or "used as an angle" in str(error) or "as a angle" in str(error)
 
 
@@ -105,7 +106,7 @@ def test_missing_file_is_an_input_error(tmp_path):
 
 
 # ------------------------------------------------------------------ hostile input (issue 12)
-BOMB = "".join([f'l0: &l0 ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]\n']
+BOMB = "".join(['l0: &l0 ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]\n']
                + [f"l{i}: &l{i} [" + ", ".join([f"*l{i - 1}"] * 9) + "]\n" for i in range(1, 10)])
 
 
@@ -144,7 +145,8 @@ BASE_EULER = PLANAR.replace("links:", "world_to_base: {x: 0.5, rz: wrz, ry: wry,
 
 
 def quaternion_text(q):
-    return PLANAR.replace("links:", f"world_to_base: {{x: 0.5, rz: wrz, ry: wry, quaternion: {[float(v) for v in q]}}}\nlinks:") \
+    return PLANAR.replace("links:",
+                          f"world_to_base: {{x: 0.5, rz: wrz, ry: wry, quaternion: {[float(v) for v in q]}}}\nlinks:") \
         .replace("parameters:\n", "parameters:\n  wrz: {}\n  wry: {}\n")
 
 

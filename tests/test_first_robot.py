@@ -19,9 +19,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from linkcal.kinematics.pose_errors import pose_error_distance_angle_rms
 from linkcal.cli import main
 from linkcal.kinematics.chainfile import load_chain
+from linkcal.kinematics.pose_errors import pose_error_distance_angle_rms
 from linkcal.measurement.poses import write_poses
 from linkcal.measurement.synthetic import measure_tracker, tracker_truth
 from linkcal.thesis.models import DATA_DIR
@@ -146,7 +146,8 @@ def far_frames(chain, rng, measurement):
     p = chain.parameters
     values = p.nominal.copy()
     direction = rng.normal(size=3)
-    frames = {"world": (direction / np.linalg.norm(direction) * rng.uniform(1.5, 3.0), Rotation.random(random_state=rng)),
+    frames = {"world": (direction / np.linalg.norm(direction) * rng.uniform(1.5, 3.0),
+                        Rotation.random(random_state=rng)),
               "tool": (rng.uniform(-0.15, 0.15, 3), Rotation.random(random_state=rng))}
     for prefix, (position, rotation) in frames.items():
         for axis, v in zip("xyz", position):

@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from linkcal.kinematics.chain import LINK_KEYS, POSE6_KEYS, Chain, LinkRow, Term
 from linkcal.errors import InputError
 from linkcal.files import write_text_atomic
+from linkcal.kinematics.chain import LINK_KEYS, POSE6_KEYS, Chain, LinkRow, Term
 from linkcal.kinematics.units import ANGLE, LENGTH
 
 __all__ = ["chain_text", "checked_chain_text", "write_chain"]
@@ -28,7 +28,8 @@ _POSE6_KINDS = {"x": LENGTH, "y": LENGTH, "z": LENGTH, "rz": ANGLE, "ry": ANGLE,
 
 def _number(value_si: float, kind: str) -> str:
     """A bare number in the file's units (mm, deg); ``-0`` is written as ``0``."""
-    display = float(value_si) * 1e3 if kind == LENGTH else math.degrees(value_si)  # inf past a double: refused on read-back
+    # inf past a double: refused on read-back
+    display = float(value_si) * 1e3 if kind == LENGTH else math.degrees(value_si)
     text = f"{display:.15g}"
     return "0" if text in ("0", "-0") else text
 
@@ -123,7 +124,7 @@ def chain_text(chain: Chain, values=None, name: str | None = None, title: str | 
         lines.append("closures:")
         for closure in chain.closures:
             if closure.type == "mimic":
-                entries = [f"type: mimic", f"master: {_name(closure.crank_joint)}",
+                entries = ["type: mimic", f"master: {_name(closure.crank_joint)}",
                            f"multiplier: {closure.multiplier:.17g}"]
             else:
                 entries = [f"type: {closure.type}", f"crank_joint: {_name(closure.crank_joint)}"]
