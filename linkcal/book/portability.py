@@ -238,9 +238,11 @@ def _die_with_parent():
         prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
 
 
-def run_path(name: str, overrides: dict[str, str], records: Path, targets, python: str = sys.executable) -> int:
+def run_path(name: str, overrides: dict[str, str], records: Path, targets, python: str = sys.executable,
+             log=None) -> int:
     """Run pytest on ``targets`` (golden notebooks, test files) under one numeric path; the pytest
-    exit code (the first non-zero one).
+    exit code (the first non-zero one). ``log``: a file that takes pytest's output (default: this
+    process's).
 
     The golden notebooks run in a pytest of their own whose kernels keep the chapters' records of
     thesis tables (whatever their parameters) in ``records``; the test files run in another,
@@ -251,7 +253,8 @@ def run_path(name: str, overrides: dict[str, str], records: Path, targets, pytho
     records.mkdir(parents=True, exist_ok=True)
     for old in records.glob("*.json"):
         old.unlink()
-    print(f"[portability] {name}: {' '.join(f'{k}={v}' for k, v in overrides.items())}", flush=True)
+    print(f"[portability] {name}: {' '.join(f'{k}={v}' for k, v in overrides.items())}", file=log or sys.stdout,
+          flush=True)
     notebooks = [t for t in targets if str(t).endswith(".ipynb") or Path(t).is_dir()]
     tests = [t for t in targets if t not in notebooks]
     base = {k: v for k, v in os.environ.items() if k != RECORD_TO_ENV} | overrides
@@ -262,15 +265,40 @@ def run_path(name: str, overrides: dict[str, str], records: Path, targets, pytho
             continue
         command = [python, "-m", "pytest", "-q", "-p", "no:cacheprovider", "--nbval-lax",
                    "--nbval-sanitize-with", "tests/nbval_sanitize.cfg", *chosen]
-        code = code or subprocess.run(command, env=env, cwd=ROOT, preexec_fn=_die_with_parent).returncode
+        code = code or subprocess.run(command, env=env, cwd=ROOT, stdout=log, stderr=log,
+                                      preexec_fn=_die_with_parent).returncode
     return code
 
 
-def check_records(reference_folder: Path, folders: dict[str, Path]) -> list[str]:
-    """Records and verdicts of every path in ``folders`` against those in ``reference_folder``."""
-    from linkcal.book.scorecard import load_records
+def run_paths(paths: dict[str, dict[str, str]], folders: dict[str, Path], targets) -> list[str]:
+    """Run every path at once (each its own pytest processes; on two cores the golden notebooks of
+    two paths take about as long as one path's alone once the book build is done), each path's output
+    kept in ``<folder>.log`` and printed when it ends; the names of the paths whose tests failed."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    def one(name):
+        log_path = folders[name].with_suffix(".log")
+        log_path.parent.mkdir(parents=True, exist_ok=True)
+        with open(log_path, "w", encoding="utf-8") as log:
+            # the thread waits for its pytest, so PR_SET_PDEATHSIG (tied to this thread) fires only
+            # if this process dies
+            code = run_path(name, paths[name], folders[name], targets, log=log)
+        print(log_path.read_text(encoding="utf-8"), end="", flush=True)
+        return name, code
+
+    with ThreadPoolExecutor(max_workers=len(paths)) as pool:
+        results = list(pool.map(one, paths))
+    return [name for name, code in results if code != 0]
+
+
+def check_records(reference_folder: Path, folders: dict[str, Path], chapters=None) -> list[str]:
+    """Records and verdicts of every path in ``folders`` against those in ``reference_folder``
+    (only the tables of ``chapters``, stems, when given: the chapters whose golden notebooks ran)."""
+    from linkcal.book.scorecard import chapter_of, load_records
 
     reference = load_records(reference_folder)
+    if chapters is not None:
+        reference = {table: record for table, record in reference.items() if chapter_of(table) in chapters}
     reference_verdicts = _verdicts(reference)
     problems = []
     for name, folder in folders.items():
@@ -311,12 +339,18 @@ def main(argv=None) -> int:
     if unknown:
         parser.error(f"unknown path {', '.join(unknown)}; this machine has {', '.join(available)}")
     folders = {name: args.out / name for name in names}
-    failed = [name for name in names if run_path(name, available[name], folders[name], args.targets) != 0]
-    problems = check_records(args.reference, folders)
+    failed = run_paths({name: available[name] for name in names}, folders, args.targets)
+    notebooks = [Path(t) for t in args.targets if str(t).endswith(".ipynb")]
+    whole = any(Path(t).is_dir() for t in args.targets)
+    problems = check_records(args.reference, folders, None if whole else {n.stem for n in notebooks})
     for problem in problems:
         print(f"[portability] {problem}", flush=True)
+    from linkcal.book.scorecard import chapter_of
+
+    compared = [path for path in args.reference.glob("*.json")
+                if whole or chapter_of(path.stem) in {n.stem for n in notebooks}]
     print(f"[portability] paths {', '.join(names)}: tests failed on {', '.join(failed) or 'none'}; "
-          f"{len(list(args.reference.glob('*.json')))} records and their verdicts "
+          f"{len(compared)} records and their verdicts "
           f"{'differ' if problems else 'the same as ' + str(args.reference.relative_to(ROOT))}",
           flush=True)
     return 1 if failed or problems else 0
